@@ -1,0 +1,1 @@
+"""Plotting helpers, so notebook cells stay about the idea, not matplotlib."""

@@ -1,0 +1,220 @@
+"""Named experiments and ``train_or_load``.
+
+An :class:`Experiment` bundles a name, one config per budget (the single place
+that says what ``smoke``, ``ci`` and ``paper`` mean for it) and a ``train``
+function. :func:`train_or_load` returns a trained result, training only when
+no valid stored one exists:
+
+- ``smoke``/``ci`` results are cached under ``results/cache/`` (git-ignored).
+- ``paper`` results live under ``results/paper/`` and are committed. When the
+  book asks for ``paper`` and none is committed yet, the ``ci`` result is used
+  instead and :attr:`TrainedResult.budget` says so, so every figure made from
+  it can be stamped with the budget it really ran at. Training at ``paper``
+  happens only when asked for (``train_paper=True``, ``LOCSAFE_TRAIN_PAPER=1``
+  or ``python -m locsafe_core.repro train NAME --budget paper``).
+
+The ``train`` function receives a :class:`TrainContext` with a progress bar
+factory and a checkpoint store, so a long run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import os
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import torch
+
+from .. import paths
+from . import atomic, provenance
+from .artifacts import Artifact, ArtifactError, StaleArtifactError
+from .budgets import Budget, current_budget, parse_budget
+
+#: Every Experiment constructed, by name (the CLI's ``train`` finds them here).
+EXPERIMENTS: dict[str, "Experiment"] = {}
+
+
+class ConfigFieldError(ValueError):
+    """An override naming a field the experiment's config does not have."""
+
+
+class TrainContext:
+    """What a ``train`` function gets besides its config.
+
+    ``progress(total, desc)`` returns a tqdm bar (silent when
+    ``LOCSAFE_PROGRESS=0``). ``load_checkpoint()`` returns the last state given
+    to ``save_checkpoint(state)`` by an interrupted run of the same config, or
+    ``None``; checkpoints are written atomically.
+    """
+
+    def __init__(self, experiment: "Experiment", budget: Budget, config_hash: str):
+        self.experiment = experiment
+        self.budget = budget
+        self.config_hash = config_hash
+        self.checkpoint_path = (
+            paths.cache_dir() / "checkpoints" / f"{experiment.name}-{config_hash[:12]}.pt"
+        )
+
+    def progress(self, total: int | None = None, desc: str | None = None, **kwargs: Any):
+        from tqdm.auto import tqdm
+
+        disable = os.environ.get("LOCSAFE_PROGRESS", "1") == "0"
+        return tqdm(total=total, desc=desc or self.experiment.name, disable=disable, **kwargs)
+
+    def save_checkpoint(self, state: dict[str, Any]) -> Path:
+        buffer = io.BytesIO()
+        torch.save(state, buffer)
+        return atomic.write_bytes(self.checkpoint_path, buffer.getvalue())
+
+    def load_checkpoint(self) -> dict[str, Any] | None:
+        if not self.checkpoint_path.is_file():
+            return None
+        try:
+            return torch.load(self.checkpoint_path, map_location="cpu", weights_only=False)
+        except Exception as err:
+            warnings.warn(f"ignoring unreadable checkpoint {self.checkpoint_path}: {err}")
+            return None
+
+    def clear_checkpoint(self) -> None:
+        self.checkpoint_path.unlink(missing_ok=True)
+
+
+TrainFn = Callable[[Any, TrainContext], Artifact]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A named, budgeted training run.
+
+    ``configs`` maps every budget to a config (a frozen dataclass); ``version``
+    is bumped when the training code changes in a way that invalidates stored
+    results. The config's ``seed`` field, if any, is recorded in provenance.
+    """
+
+    name: str
+    configs: Mapping[Budget, Any]
+    train: TrainFn
+    version: int = 1
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        configs = {parse_budget(k): v for k, v in self.configs.items()}
+        missing = [b.value for b in Budget if b not in configs]
+        if missing:
+            raise ValueError(f"experiment {self.name!r}: no config for budget(s) {missing}")
+        object.__setattr__(self, "configs", configs)
+        EXPERIMENTS[self.name] = self
+
+    def config(self, budget: "Budget | str | None" = None, **overrides: Any) -> Any:
+        """The config for ``budget`` (default: ``LOCSAFE_BUDGET``) with overrides."""
+        base = self.configs[parse_budget(budget) if budget is not None else current_budget()]
+        if not overrides:
+            return base
+        names = {f.name for f in dataclasses.fields(base)}
+        bad = sorted(set(overrides) - names)
+        if bad:
+            raise ConfigFieldError(
+                f"experiment {self.name!r}: unknown config field(s) {bad}; "
+                f"fields are {sorted(names)}"
+            )
+        return dataclasses.replace(base, **overrides)
+
+    def config_hash(self, config: Any) -> str:
+        return provenance.config_hash(self.name, config, self.version)
+
+    def artifact_dir(self, budget: Budget, config_hash: str) -> Path:
+        root = paths.paper_dir() if budget is Budget.PAPER else paths.cache_dir() / budget.value
+        return root / self.name / config_hash[:12]
+
+
+@dataclass
+class TrainedResult:
+    """A trained (or loaded) result and where it came from."""
+
+    experiment: str
+    budget: Budget  # the budget it really ran at
+    requested_budget: Budget
+    config: Any
+    state: dict[str, Any]
+    metrics: dict[str, Any]
+    provenance: dict[str, Any]
+    path: Path
+    loaded: bool = field(default=False)
+
+    @property
+    def downgraded(self) -> bool:
+        return self.budget is not self.requested_budget
+
+
+def _train_paper_requested() -> bool:
+    return os.environ.get("LOCSAFE_TRAIN_PAPER", "0") == "1"
+
+
+def train_or_load(
+    experiment: Experiment,
+    budget: "Budget | str | None" = None,
+    *,
+    train_paper: bool | None = None,
+    retrain: bool = False,
+    **overrides: Any,
+) -> TrainedResult:
+    """Load the stored result of ``experiment`` at ``budget``, or train it.
+
+    A corrupt or mismatched artifact is reported (a warning naming the path
+    and the reason) and retrained; it is never partly used. ``overrides``
+    change config fields (e.g. ``seed=3``) and are part of the cache key.
+    """
+    requested = parse_budget(budget) if budget is not None else current_budget()
+    config = experiment.config(requested, **overrides)
+    digest = experiment.config_hash(config)
+    dest = experiment.artifact_dir(requested, digest)
+
+    if not retrain:
+        if dest.exists():
+            try:
+                art = Artifact.load(dest, expected_hash=digest)
+                return TrainedResult(experiment.name, requested, requested, config,
+                                     art.state, art.metrics, art.provenance, dest, loaded=True)
+            except ArtifactError as err:
+                warnings.warn(f"{experiment.name}: unusable artifact, retraining: {err}", stacklevel=2)
+        elif requested is Budget.PAPER:
+            others = [p.name for p in dest.parent.glob("*") if p.is_dir()] if dest.parent.exists() else []
+            if others:
+                warnings.warn(
+                    f"{experiment.name}: committed paper artifact(s) {others} were trained for "
+                    f"another config (wanted {digest[:12]}); the config changed since",
+                    stacklevel=2,
+                )
+
+    if requested is Budget.PAPER and not (train_paper if train_paper is not None else _train_paper_requested()):
+        warnings.warn(
+            f"{experiment.name}: no committed paper artifact; using the ci budget instead "
+            f"(train it with `python -m locsafe_core.repro train {experiment.name} --budget paper`)",
+            stacklevel=2,
+        )
+        result = train_or_load(experiment, Budget.CI, retrain=retrain, **overrides)
+        result.requested_budget = requested
+        return result
+
+    ctx = TrainContext(experiment, requested, digest)
+    start = time.perf_counter()
+    art = experiment.train(config, ctx)
+    if not isinstance(art, Artifact):
+        raise TypeError(f"{experiment.name}: train() must return an Artifact, got {type(art).__name__}")
+    art.provenance = provenance.collect(
+        experiment=experiment.name,
+        config=config,
+        config_hash=digest,
+        budget=requested.value,
+        wall_time_s=time.perf_counter() - start,
+        seed=getattr(config, "seed", None),
+    ) | {"resumed_from_checkpoint": bool(art.provenance.get("resumed_from_checkpoint", False))}
+    art.save(dest, digest)
+    ctx.clear_checkpoint()
+    return TrainedResult(experiment.name, requested, requested, config,
+                         art.state, art.metrics, art.provenance, dest, loaded=False)

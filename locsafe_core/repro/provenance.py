@@ -1,0 +1,111 @@
+"""Provenance: enough to say where a stored result came from.
+
+A record holds the git commit (and whether the tree was dirty), the config
+and its hash, the seed, the versions of the packages that shape the numbers,
+the machine, the budget and the wall time of the run.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import os
+import platform
+import subprocess
+from dataclasses import asdict, is_dataclass
+from importlib import metadata
+from typing import Any
+
+from ..paths import REPO_ROOT
+
+TRACKED_PACKAGES = (
+    "locsafe",
+    "numpy",
+    "scipy",
+    "torch",
+    "stable-baselines3",
+    "sb3-contrib",
+    "gymnasium",
+    "filterpy",
+    "opencv-python-headless",
+    "control",
+)
+
+
+def config_dict(config: Any) -> dict[str, Any]:
+    """A config (dataclass or mapping) as a plain JSON-able dict."""
+    if is_dataclass(config) and not isinstance(config, type):
+        return asdict(config)
+    if isinstance(config, dict):
+        return dict(config)
+    raise TypeError(f"config must be a dataclass instance or dict, got {type(config).__name__}")
+
+
+def config_hash(name: str, config: Any, version: int = 1) -> str:
+    """SHA-256 of the experiment name, its code version and its config."""
+    payload = json.dumps(
+        {"experiment": name, "version": version, "config": config_dict(config)},
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(payload.encode()).hexdigest()
+
+
+def git_commit() -> dict[str, Any]:
+    """``{"commit": sha or None, "dirty": bool or None}`` of the repository."""
+    def _git(*args: str) -> str | None:
+        try:
+            out = subprocess.run(
+                ["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, timeout=10
+            )
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        return out.stdout.strip() if out.returncode == 0 else None
+
+    commit = _git("rev-parse", "HEAD")
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": commit, "dirty": None if status is None else bool(status)}
+
+
+def package_versions() -> dict[str, str | None]:
+    versions: dict[str, str | None] = {"python": platform.python_version()}
+    for name in TRACKED_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def machine() -> dict[str, Any]:
+    return {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor() or None,
+        "cpu_count": os.cpu_count(),
+    }
+
+
+def collect(
+    *,
+    experiment: str,
+    config: Any,
+    config_hash: str,
+    budget: str,
+    wall_time_s: float,
+    seed: int | None = None,
+) -> dict[str, Any]:
+    """A provenance record for one finished training run."""
+    return {
+        "experiment": experiment,
+        "budget": str(budget),
+        "config_hash": config_hash,
+        "config": config_dict(config),
+        "seed": seed,
+        "wall_time_s": round(float(wall_time_s), 3),
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "git": git_commit(),
+        "versions": package_versions(),
+        "machine": machine(),
+    }

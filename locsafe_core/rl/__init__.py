@@ -1,0 +1,1 @@
+"""Reinforcement-learning algorithms (thesis Chapter 3 and onwards)."""

@@ -1,0 +1,55 @@
+"""Process-wide runtime settings: torch threads and seeding, set in one place.
+
+On the 2-core machines this project targets, one torch thread was faster than
+two for every stable-baselines3 run measured (the networks are small, so
+thread synchronisation costs more than it saves). ``LOCSAFE_TORCH_THREADS``
+overrides the default.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+
+import numpy as np
+
+DEFAULT_TORCH_THREADS = 1
+
+
+def configure_torch(threads: int | None = None) -> int:
+    """Set torch's intra-op thread count; returns the value set.
+
+    Called by every module of the library that imports torch, so a notebook
+    never has to remember it.
+    """
+    import torch
+
+    if threads is None:
+        threads = int(os.environ.get("LOCSAFE_TORCH_THREADS", DEFAULT_TORCH_THREADS))
+    if threads < 1:
+        raise ValueError(f"torch thread count must be >= 1, got {threads}")
+    if torch.get_num_threads() != threads:
+        torch.set_num_threads(threads)
+    return threads
+
+
+def seed_everything(seed: int) -> np.random.Generator:
+    """Seed Python, numpy and (if imported) torch; return a numpy Generator.
+
+    Library code takes explicit ``np.random.Generator`` objects; this is for
+    the global state third-party code (SB3, gymnasium spaces) may touch.
+    """
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    try:
+        import sys
+
+        if "torch" in sys.modules:
+            import torch
+
+            torch.manual_seed(seed)
+    except ImportError:  # pragma: no cover - torch is a hard dependency
+        pass
+    return np.random.default_rng(seed)
