@@ -15,3 +15,16 @@ def isolated_outputs(tmp_path, monkeypatch):
     monkeypatch.setenv("LOCSAFE_PROGRESS", "0")
     monkeypatch.delenv("LOCSAFE_TRAIN_PAPER", raising=False)
     return tmp_path
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Per-notebook wall times, when notebooks ran."""
+    try:
+        from tests.test_notebooks import NOTEBOOK_TIMES
+    except ImportError:
+        return
+    if NOTEBOOK_TIMES:
+        terminalreporter.section("notebook wall time (LOCSAFE_BUDGET=ci)")
+        for path, seconds in NOTEBOOK_TIMES.items():
+            terminalreporter.write_line(f"{seconds:7.1f} s  {path}")
+        terminalreporter.write_line(f"{sum(NOTEBOOK_TIMES.values()):7.1f} s  total")

@@ -104,20 +104,36 @@ def to_text(rows: list[ScoreRow]) -> str:
     return "\n".join(lines)
 
 
-def to_markdown(rows: list[ScoreRow]) -> str:
-    """Markdown tables for the book's scoreboard page."""
+def to_markdown(rows: list[ScoreRow], *, link_notebooks: bool = True) -> str:
+    """Markdown for the book's scoreboard page: one section per chapter.
+
+    With ``link_notebooks`` the notebook column links to the notebook's page
+    (repository-relative paths, which are also the book's document paths).
+    """
+    def notebook_cell(r: ScoreRow) -> str:
+        if not r.notebook:
+            return "-"
+        parts = [p.strip() for p in r.notebook.split(",")]
+        if link_notebooks:
+            return ", ".join(f"[{p.rsplit('/', 1)[-1][:-3]}]({p})" for p in parts)
+        return ", ".join(f"`{p}`" for p in parts)
+
     s = summary(rows)
     out = [f"**{s['produced']} of {s['ids']}** figures and tables produced; "
-           f"**{s['reproduced_numbers']} of {s['thesis_numbers']}** thesis numbers reproduced.", "",
-           "| id | item | kind | produced | budget | notebook |", "|---|---|---|---|---|---|"]
-    for r in rows:
-        out.append(f"| `{r.id}` | {r.title} | {r.kind} | {'yes' if r.produced else 'no'} | "
-                   f"{r.budget or '-'} | {('`' + r.notebook + '`') if r.notebook else '-'} |")
-    number_rows = [(r, n) for r in rows for n in r.numbers]
-    if number_rows:
-        out += ["", "| id | quantity | thesis | ours | ours - thesis | budget |",
-                "|---|---|---|---|---|---|"]
-        for r, n in number_rows:
-            out.append(f"| `{r.id}` | `{n.key}` | {_fmt(n.thesis)} | {_fmt(n.reproduced)} | "
-                       f"{_fmt(n.difference)} | {r.budget or '-'} |")
+           f"**{s['reproduced_numbers']} of {s['thesis_numbers']}** thesis numbers reproduced."]
+    for chapter in dict.fromkeys(r.chapter for r in rows):
+        chapter_rows = [r for r in rows if r.chapter == chapter]
+        done = sum(r.produced for r in chapter_rows)
+        out += ["", f"## Chapter {chapter.removeprefix('chapter')} ({done} of {len(chapter_rows)} produced)",
+                "", "| id | item | kind | produced | budget | notebook |", "|---|---|---|---|---|---|"]
+        for r in chapter_rows:
+            out.append(f"| `{r.id}` | {r.title} | {r.kind} | {'yes' if r.produced else 'no'} | "
+                       f"{r.budget or '-'} | {notebook_cell(r)} |")
+        number_rows = [(r, n) for r in chapter_rows for n in r.numbers]
+        if number_rows:
+            out += ["", "| id | quantity | thesis | ours | ours - thesis | budget |",
+                    "|---|---|---|---|---|---|"]
+            for r, n in number_rows:
+                out.append(f"| `{r.id}` | `{n.key}` | {_fmt(n.thesis)} | {_fmt(n.reproduced)} | "
+                           f"{_fmt(n.difference)} | {r.budget or '-'} |")
     return "\n".join(out)

@@ -1,0 +1,67 @@
+"""Execute every chapter notebook at LOCSAFE_BUDGET=ci, and check registry coverage.
+
+Each notebook runs in a fresh kernel with a per-notebook timeout; its wall
+time is reported at the end of the session (see conftest). Coverage is scoped
+explicitly: for every chapter folder that holds notebooks, every registry id
+of that chapter must be saved when its notebooks run, except the ids listed
+in PENDING with the issue that will produce them. A pending id that starts
+being produced fails the test too, so the list cannot go stale.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from locsafe_core.repro.figures import load_records
+from locsafe_core.repro.notebooks import execute_notebook, ids_in_notebook, list_notebooks, relative
+from locsafe_core.repro.registry import CHAPTER_DIRS, registry
+
+pytestmark = pytest.mark.notebooks
+
+NOTEBOOK_TIMEOUT_S = 600
+
+#: Registry ids of chapters that have notebooks but are not produced yet.
+PENDING: dict[str, str] = {
+    "ch3.tabular": "issue 3",
+    "ch3.dqn": "issue 3",
+    "ch3.ppo": "issue 3",
+    "ch3.fastslam": "issue 3",
+    "ch3.hector": "issue 3",
+}
+
+NOTEBOOK_TIMES: dict[str, float] = {}
+
+
+@pytest.fixture(scope="module")
+def notebook_outputs(tmp_path_factory):
+    """One output folder shared by all notebooks, so coverage can read it."""
+    return tmp_path_factory.mktemp("notebook-outputs")
+
+
+@pytest.mark.parametrize("notebook", list_notebooks(), ids=relative)
+def test_notebook_executes(notebook, notebook_outputs, monkeypatch):
+    monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(notebook_outputs))
+    run, _ = execute_notebook(notebook, "ci", timeout=NOTEBOOK_TIMEOUT_S)
+    NOTEBOOK_TIMES[run.path] = run.seconds
+    produced = {i for i, rec in load_records().items() if rec.get("notebook") == run.path}
+    assert produced == set(ids_in_notebook(notebook)), "saved ids differ from the save_* calls"
+
+
+@pytest.mark.parametrize("chapter", sorted(CHAPTER_DIRS.values()))
+def test_registry_coverage(chapter, notebook_outputs, monkeypatch):
+    notebooks = list_notebooks(chapter)
+    if not notebooks:
+        pytest.skip(f"{chapter}: no notebooks yet; its {len(registry().chapter(chapter))} "
+                    f"registry ids are out of scope until it has some")
+    monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(notebook_outputs))
+    missing_runs = [relative(nb) for nb in notebooks if relative(nb) not in NOTEBOOK_TIMES]
+    assert not missing_runs, f"notebooks not executed in this session: {missing_runs}"
+    records = load_records()
+    ids = [e.id for e in registry().chapter(chapter)]
+    produced = {i for i in ids if i in records and "error" not in records[i]}
+    expected = {i for i in ids if i not in PENDING}
+    assert not expected - produced, f"{chapter}: registry ids not produced: {sorted(expected - produced)}"
+    now_done = sorted(produced & set(PENDING))
+    assert not now_done, f"{chapter}: produced now, remove from PENDING: {now_done}"
+    for rec in (records[i] for i in produced):
+        assert rec["budget"] == "ci", rec
