@@ -70,7 +70,7 @@ def _load_experiments() -> None:
         package = importlib.import_module("locsafe_core.experiments")
     except ModuleNotFoundError:
         return
-    for mod in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
+    for mod in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
         importlib.import_module(mod.name)
 
 

@@ -1,4 +1,4 @@
-"""Chapter 3 (Preliminaries): experiments and figure producers."""
+"""Chapter 3, Section 3.1: the agent-environment loop of Fig 3.1."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import inspect
 import gymnasium as gym
 import matplotlib.pyplot as plt
 
-from ..plotting.diagrams import Arrow, Box, draw_block_diagram
-from ..repro.budgets import BudgetTable
-from ..rl.replay import ReplayBuffer
+from ...plotting.diagrams import Arrow, Box, draw_block_diagram
+from ...repro.budgets import BudgetTable
+from ...rl.replay import ReplayBuffer
 
 #: Section 3.1: episodes of the random agent that fill the replay buffer.
 LOOP_EPISODES = BudgetTable(smoke=2, ci=20, paper=200)
