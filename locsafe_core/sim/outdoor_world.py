@@ -1,0 +1,194 @@
+"""Outdoor landmark worlds for Chapter 4 (thesis Section 4.1.1, Figs 4.1 and 4.7).
+
+A world is a set of point landmarks that the robot's range-bearing sensor can
+observe and that are also circular obstacles (radius 1 m in the thesis), plus
+a start pose and a goal. Layouts are drawn at random from several shapes that
+all share the feature Fig 4.1 is about: landmarks sit along "building walls"
+or in clusters, with landmark-free yards between them, so the straight line
+from start to goal often crosses ground where no landmark is within range.
+
+Layouts (``LAYOUTS``):
+
+- ``yard``: two parallel building walls of landmarks with an open yard
+  between them (Fig 4.1); start along one wall, goal along the other.
+- ``courtyard``: landmarks along all four sides of a square, empty inside.
+- ``clusters``: a few tight clusters separated by open ground.
+- ``scattered``: sparse landmarks at random, with uneven density.
+
+Start and goal are placed near landmarks (so the robot can localise at both
+ends) and away from obstacles. Units are metres and radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+LAYOUTS = ("yard", "courtyard", "clusters", "scattered")
+
+
+@dataclass(frozen=True)
+class OutdoorWorld:
+    """Landmarks ``(L, 2)``, obstacle radius, start pose ``(x, y, theta)``, goal ``(x, y)``."""
+
+    landmarks: np.ndarray
+    start: np.ndarray
+    goal: np.ndarray
+    layout: str
+    landmark_radius: float = 1.0
+    bounds: tuple[float, float, float, float] = (0.0, 30.0, 0.0, 30.0)
+    meta: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        lm = np.asarray(self.landmarks, dtype=float)
+        if lm.ndim != 2 or lm.shape[1] != 2:
+            raise ValueError(f"landmarks must have shape (L, 2), got {lm.shape}")
+        if not np.all(np.isfinite(lm)):
+            raise ValueError("landmarks contain NaN or inf")
+        object.__setattr__(self, "landmarks", lm)
+        object.__setattr__(self, "start", np.asarray(self.start, dtype=float))
+        object.__setattr__(self, "goal", np.asarray(self.goal, dtype=float))
+
+    def distances(self, xy: np.ndarray) -> np.ndarray:
+        """Distance from point(s) ``(..., 2)`` to every landmark: ``(..., L)``."""
+        xy = np.asarray(xy, dtype=float)
+        return np.linalg.norm(xy[..., None, :] - self.landmarks, axis=-1)
+
+    def landmarks_in_range(self, xy: np.ndarray, max_range: float) -> np.ndarray:
+        """How many landmarks lie within ``max_range`` of point(s) ``(..., 2)``."""
+        return np.sum(self.distances(xy) <= max_range, axis=-1)
+
+    def collides(self, xy: np.ndarray) -> np.ndarray:
+        """True where point(s) ``(..., 2)`` lie inside a landmark's obstacle disc."""
+        if len(self.landmarks) == 0:
+            return np.zeros(np.shape(xy)[:-1], dtype=bool)
+        return np.min(self.distances(xy), axis=-1) < self.landmark_radius
+
+
+def _wall(rng: np.random.Generator, p0, p1, spacing: float, jitter: float) -> np.ndarray:
+    """Landmarks along the segment p0-p1, about ``spacing`` apart, jittered."""
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    n = max(2, int(np.linalg.norm(p1 - p0) / spacing) + 1)
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    return p0 + t * (p1 - p0) + rng.normal(0.0, jitter, size=(n, 2))
+
+
+def _layout_yard(rng, size):
+    width = rng.uniform(12.0, 17.0)  # wider than two sensing radii: its middle sees nothing
+    x0 = (size - width) / 2
+    y_lo, y_hi = rng.uniform(2.0, 5.0), size - rng.uniform(2.0, 5.0)
+    spacing = rng.uniform(2.4, 3.2)
+    left = _wall(rng, (x0, y_lo), (x0, y_hi), spacing, 0.25)
+    right = _wall(rng, (x0 + width, y_lo), (x0 + width, y_hi), spacing, 0.25)
+    # a second row behind each wall: the building's depth
+    left2 = _wall(rng, (x0 - 2.5, y_lo), (x0 - 2.5, y_hi), spacing * 1.5, 0.4)
+    right2 = _wall(rng, (x0 + width + 2.5, y_lo), (x0 + width + 2.5, y_hi), spacing * 1.5, 0.4)
+    lm = np.vstack([left, right, left2, right2])
+    sides = {"start": ("x", x0 + 2.6, (y_lo, y_hi)), "goal": ("x", x0 + width - 2.6, (y_lo, y_hi))}
+    if rng.random() < 0.5:
+        sides = {"start": sides["goal"], "goal": sides["start"]}
+    return lm, sides
+
+
+def _layout_courtyard(rng, size):
+    half = rng.uniform(8.0, 11.0)
+    c = size / 2
+    spacing = rng.uniform(2.4, 3.2)
+    corners = [(c - half, c - half), (c + half, c - half), (c + half, c + half), (c - half, c + half)]
+    lm = np.vstack([_wall(rng, corners[i], corners[(i + 1) % 4], spacing, 0.25) for i in range(4)])
+    return lm, None
+
+
+def _layout_clusters(rng, size):
+    n = int(rng.integers(3, 6))
+    centres = []
+    while len(centres) < n:  # clusters well apart, so open ground lies between them
+        cand = rng.uniform(5.0, size - 5.0, size=2)
+        if all(np.linalg.norm(cand - c) > 11.0 for c in centres):
+            centres.append(cand)
+        if len(centres) < n and rng.random() < 0.02:
+            break
+    pts = [c + rng.normal(0.0, 1.8, size=(int(rng.integers(5, 9)), 2)) for c in centres]
+    return np.vstack(pts), None
+
+
+def _layout_scattered(rng, size):
+    n = int(rng.integers(18, 30))
+    # uneven density: most landmarks in one half, a few elsewhere
+    dense = rng.uniform([1.0, 1.0], [size / 2, size - 1.0], size=(int(n * 0.75), 2))
+    sparse = rng.uniform([size / 2, 1.0], [size - 1.0, size - 1.0], size=(n - len(dense), 2))
+    lm = np.vstack([dense, sparse])
+    if rng.random() < 0.5:
+        lm[:, 0] = size - lm[:, 0]
+    return lm, None
+
+
+_BUILDERS = {"yard": _layout_yard, "courtyard": _layout_courtyard,
+             "clusters": _layout_clusters, "scattered": _layout_scattered}
+
+
+def _thin(lm: np.ndarray, min_gap: float) -> np.ndarray:
+    """Drop landmarks closer than ``min_gap`` to an earlier one (keeps gaps passable)."""
+    keep: list[int] = []
+    for i, p in enumerate(lm):
+        if all(np.linalg.norm(p - lm[j]) >= min_gap for j in keep):
+            keep.append(i)
+    return lm[keep]
+
+
+def _sample_free_point(rng, world_lm, size, *, sensing_range, min_landmarks, clearance,
+                       region=None, tries=2000) -> np.ndarray | None:
+    for _ in range(tries):
+        if region is None:
+            p = rng.uniform(1.0, size - 1.0, size=2)
+        else:
+            axis, coord, (lo, hi) = region
+            p = np.array([coord, rng.uniform(lo, hi)]) if axis == "x" else np.array([rng.uniform(lo, hi), coord])
+        d = np.linalg.norm(world_lm - p, axis=1)
+        if d.min() >= clearance and np.sum(d <= sensing_range) >= min_landmarks:
+            return p
+    return None
+
+
+def generate_world(rng: np.random.Generator, layout: str | None = None, *, size: float = 30.0,
+                   landmark_radius: float = 1.0, sensing_range: float = 5.0,
+                   min_landmarks: int = 2, min_start_goal_distance: float = 10.0) -> OutdoorWorld:
+    """Draw a random world (``layout=None`` picks one of ``LAYOUTS`` uniformly).
+
+    Start and goal each have at least ``min_landmarks`` landmarks within
+    ``sensing_range`` and at least 1.6 obstacle radii of clearance; they are at
+    least ``min_start_goal_distance`` apart.
+    """
+    if layout is None:
+        layout = LAYOUTS[int(rng.integers(len(LAYOUTS)))]
+    if layout not in _BUILDERS:
+        raise ValueError(f"unknown layout {layout!r}; expected one of {LAYOUTS}")
+    clearance = 1.6 * landmark_radius
+    for _attempt in range(50):
+        lm, sides = _BUILDERS[layout](rng, size)
+        lm = _thin(lm[np.all((lm > 0.0) & (lm < size), axis=1)], min_gap=1.2)
+        kw = dict(sensing_range=sensing_range, min_landmarks=min_landmarks, clearance=clearance)
+        start = _sample_free_point(rng, lm, size, region=sides and sides["start"], **kw)
+        if start is None:
+            continue
+        for _ in range(50):
+            goal = _sample_free_point(rng, lm, size, region=sides and sides["goal"], **kw)
+            if goal is not None and np.linalg.norm(goal - start) >= min_start_goal_distance:
+                break
+        else:
+            continue
+        heading = rng.uniform(-np.pi, np.pi)
+        return OutdoorWorld(lm, np.array([*start, heading]), goal, layout, landmark_radius,
+                            (0.0, size, 0.0, size))
+    raise RuntimeError(f"could not place start and goal in a {layout!r} world after 50 attempts")
+
+
+def straight_line_blind_fraction(world: OutdoorWorld, sensing_range: float, min_landmarks: int,
+                                 step: float = 0.25) -> float:
+    """Fraction of the straight start-goal segment where fewer than
+    ``min_landmarks`` landmarks are in range: how much of the shortest path is blind."""
+    length = float(np.linalg.norm(world.goal - world.start[:2]))
+    t = np.linspace(0.0, 1.0, max(2, int(length / step)))[:, None]
+    pts = world.start[:2] + t * (world.goal - world.start[:2])
+    return float(np.mean(world.landmarks_in_range(pts, sensing_range) < min_landmarks))

@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from locsafe_core.sim.outdoor_world import (LAYOUTS, OutdoorWorld, generate_world,
+                                            straight_line_blind_fraction)
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_start_and_goal_are_localisable_and_free(layout):
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        w = generate_world(rng, layout, min_landmarks=2)
+        for p in (w.start[:2], w.goal):
+            assert w.landmarks_in_range(p, 5.0) >= 2
+            assert not w.collides(p)
+            assert np.min(w.distances(p)) >= 1.6
+        assert np.linalg.norm(w.goal - w.start[:2]) >= 10.0
+
+
+def test_same_seed_same_world():
+    a = generate_world(np.random.default_rng(5))
+    b = generate_world(np.random.default_rng(5))
+    assert a.layout == b.layout and np.array_equal(a.landmarks, b.landmarks)
+    assert np.array_equal(a.start, b.start) and np.array_equal(a.goal, b.goal)
+
+
+def test_yards_make_the_straight_line_blind():
+    """The Fig 4.1 situation: the shortest path crosses ground with no landmark in range."""
+    rng = np.random.default_rng(1)
+    fractions = [straight_line_blind_fraction(generate_world(rng, "yard"), 5.0, 2) for _ in range(30)]
+    assert np.mean(np.array(fractions) > 0) > 0.9
+
+
+def test_geometry_on_hand_placed_landmarks():
+    w = OutdoorWorld(np.array([[0.0, 0.0], [4.0, 0.0]]), start=[0, 2, 0], goal=[9, 9], layout="test")
+    assert w.landmarks_in_range(np.array([2.0, 0.0]), 2.0) == 2
+    assert w.landmarks_in_range(np.array([[2.0, 0.0], [9.0, 0.0]]), 2.0).tolist() == [2, 0]
+    assert w.collides(np.array([0.5, 0.5])) and not w.collides(np.array([2.0, 0.0]))
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="unknown layout 'maze'"):
+        generate_world(np.random.default_rng(0), "maze")
+    with pytest.raises(ValueError, match=r"shape \(L, 2\)"):
+        OutdoorWorld(np.zeros((3, 3)), start=[0, 0, 0], goal=[1, 1], layout="x")
+    with pytest.raises(ValueError, match="NaN"):
+        OutdoorWorld(np.array([[np.nan, 0.0]]), start=[0, 0, 0], goal=[1, 1], layout="x")
