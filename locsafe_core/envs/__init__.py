@@ -1,0 +1,13 @@
+"""Gymnasium environments, one module per chapter task, registered on import.
+
+- ``locsafe/OutdoorNav-v0``: :class:`.outdoor_nav.OutdoorNavEnv` (Chapter 4a).
+"""
+
+import gymnasium as gym
+
+from .outdoor_nav import OutdoorNavConfig, OutdoorNavEnv
+
+if "locsafe/OutdoorNav-v0" not in gym.registry:
+    gym.register(id="locsafe/OutdoorNav-v0", entry_point="locsafe_core.envs.outdoor_nav:OutdoorNavEnv")
+
+__all__ = ["OutdoorNavConfig", "OutdoorNavEnv"]
