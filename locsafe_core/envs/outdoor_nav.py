@@ -246,8 +246,8 @@ class OutdoorNavEnv(gym.Env):
         self.true_pose = unicycle.step(self.true_pose, control, c.dt, c.control_noise_std, self.np_random)
         observation = self._observe()
         if self.slam is not None:
-            self.slam.step(control, observation.indices, observation.measurements)
-            self._estimate = self.slam.pose_estimate()
+            self._estimate = self.slam.step(control, observation.indices,
+                                            observation.measurements).pose_estimate
         self._steps += 1
         self._n_observed = n_observed = observation.landmarks_in_range
         lost = n_observed < c.min_landmarks
