@@ -25,7 +25,6 @@ PENDING: dict[str, str] = {
     "ch3.tabular": "issue 3",
     "ch3.dqn": "issue 3",
     "ch3.ppo": "issue 3",
-    "ch3.hector": "issue 3",
 }
 
 NOTEBOOK_TIMES: dict[str, float] = {}
