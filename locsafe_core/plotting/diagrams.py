@@ -69,3 +69,55 @@ def draw_block_diagram(boxes: list[Box], arrows: list[Arrow], *, title: str = ""
     if title:
         ax.set_title(title)
     return fig
+
+
+def network_layers(module) -> list[tuple[str, int, str]]:
+    """``(kind, width, activation)`` per linear layer of a torch ``nn.Sequential``,
+    read off the module itself (input first)."""
+    from torch import nn
+
+    layers: list[tuple[str, int, str]] = []
+    children = list(module.children())
+    for i, layer in enumerate(children):
+        if isinstance(layer, nn.Linear):
+            if not layers:
+                layers.append(("input", layer.in_features, ""))
+            nxt = children[i + 1] if i + 1 < len(children) else None
+            act = type(nxt).__name__ if nxt is not None and not isinstance(nxt, nn.Linear) else "linear"
+            layers.append(("dense", layer.out_features, act))
+    if not layers:
+        raise ValueError(f"{type(module).__name__} has no nn.Linear layers to draw")
+    return layers
+
+
+def draw_network(module, *, input_label: str = "", output_label: str = "",
+                 figsize: tuple[float, float] = (9, 3.6)) -> plt.Figure:
+    """A dense network drawn from the module: one bar per layer, its height
+    growing with the log of its width, labelled with width, activation and
+    parameter count."""
+    import numpy as np
+
+    layers = network_layers(module)
+    n_params = [0] + [a * b + b for (_, a, _), (_, b, _) in zip(layers[:-1], layers[1:])]
+    fig, ax = plt.subplots(figsize=figsize)
+    heights = [0.8 + np.log2(w) / 3 for _, w, _ in layers]
+    for i, ((kind, width, act), h) in enumerate(zip(layers, heights)):
+        x = 2.2 * i
+        color = "#e3f1df" if kind == "input" else ("#f6ead4" if i == len(layers) - 1 else "#dbe9f6")
+        ax.add_patch(FancyBboxPatch((x - 0.5, -h / 2), 1.0, h, boxstyle="round,pad=0.05",
+                                    facecolor=color, edgecolor="#30475e", lw=1.3))
+        ax.text(x, 0, f"{width}", ha="center", va="center", fontsize=12, weight="bold")
+        label = input_label if kind == "input" else (output_label if i == len(layers) - 1 else "")
+        sub = "input" if kind == "input" else f"{act}"
+        ax.text(x, -h / 2 - 0.25, sub + (f"\n{label}" if label else ""), ha="center", va="top", fontsize=9)
+        if i:
+            ax.add_patch(FancyArrowPatch((x - 1.65, 0), (x - 0.55, 0), arrowstyle="-|>",
+                                         mutation_scale=14, color="#30475e"))
+            ax.text(x - 1.1, 0.25, f"{n_params[i]:,} params", ha="center", va="bottom", fontsize=7.5,
+                    color="0.3")
+    ax.set_xlim(-1.2, 2.2 * (len(layers) - 1) + 1.2)
+    ax.set_ylim(-max(heights) / 2 - 1.2, max(heights) / 2 + 0.4)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title(f"{type(module).__name__}: {sum(n_params):,} parameters", fontsize=10)
+    return fig

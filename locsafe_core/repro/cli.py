@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import pkgutil
 import sys
 
@@ -82,7 +83,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
         known = ", ".join(sorted(EXPERIMENTS)) or "(none defined yet)"
         print(f"error: unknown experiment {args.name!r}; known: {known}", file=sys.stderr)
         return 2
-    result = train_or_load(EXPERIMENTS[args.name], args.budget, train_paper=True, retrain=args.retrain)
+    overrides = {}
+    for item in args.set or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            print(f"error: --set expects KEY=VALUE, got {item!r}", file=sys.stderr)
+            return 2
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            overrides[key] = value
+    result = train_or_load(EXPERIMENTS[args.name], args.budget, train_paper=True,
+                           retrain=args.retrain, **overrides)
     state = "loaded" if result.loaded else "trained"
     print(f"{state} {result.experiment} at {result.budget.value}: {result.path}")
     for key, value in result.metrics.items():
@@ -111,6 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("name")
     train.add_argument("--budget", type=_budget, default=None)
     train.add_argument("--retrain", action="store_true")
+    train.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override a config field, e.g. --set seed=1 (JSON values)")
     train.set_defaults(func=_cmd_train)
     return parser
 

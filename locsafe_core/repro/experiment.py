@@ -66,6 +66,13 @@ class TrainContext:
         disable = os.environ.get("LOCSAFE_PROGRESS", "1") == "0"
         return tqdm(total=total, desc=desc or self.experiment.name, disable=disable, **kwargs)
 
+    @property
+    def checkpoint_dir(self) -> Path:
+        """A directory for checkpoints made of several files (e.g. an SB3 model
+        zip and its replay buffer); removed with the checkpoint on success.
+        Write into it atomically (``repro.atomic``)."""
+        return self.checkpoint_path.with_suffix("")
+
     def save_checkpoint(self, state: dict[str, Any]) -> Path:
         buffer = io.BytesIO()
         torch.save(state, buffer)
@@ -81,7 +88,10 @@ class TrainContext:
             return None
 
     def clear_checkpoint(self) -> None:
+        import shutil
+
         self.checkpoint_path.unlink(missing_ok=True)
+        shutil.rmtree(self.checkpoint_dir, ignore_errors=True)
 
 
 TrainFn = Callable[[Any, TrainContext], Artifact]

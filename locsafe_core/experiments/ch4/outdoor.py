@@ -1,0 +1,310 @@
+"""Chapter 4a experiments: three agents on the outdoor landmark task.
+
+- **A**: trained and run with the ground-truth pose, no ``r_lost`` (the
+  assumption of most earlier work, thesis Fig 4.9).
+- **B**: agent A's network, run on FastSLAM estimates (Fig 4.10).
+- **C**: the proposed agent, trained and run on FastSLAM estimates with
+  ``r_lost`` (Figs 4.11, 4.12).
+
+Training uses stable-baselines3's DQN (one torch thread) with the network of
+Fig 4.8 (74 -> 512 -> 512 -> 5, ReLU, linear output) and the settings of
+Table 4.1, with :class:`~locsafe_core.rl.episode_schedule.EpisodeSchedule`
+supplying the per-episode epsilon decay and target copy that SB3 lacks. We
+use SB3 rather than the Chapter 3 DQN for speed and because Chapter 3 shows
+the two agree on CartPole; the loss is SB3's (Huber, Eq 3.24 with a robust
+penalty), which we state rather than hide.
+
+Evaluation always runs live: all test tasks in lockstep, one batched forward
+pass of the Q network per step. Two protocols:
+
+1. ``thesis``: a localisation failure ends the episode and counts as a
+   failure (Fig 4.12);
+2. ``consequences``: nothing ends the episode but collision, believed
+   arrival or time-out, so a lost robot drives on and we see where it ends up.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from ...envs.outdoor_nav import OUTCOMES, EpisodeRecord, OutdoorNavConfig, OutdoorNavEnv
+from ...repro import atomic
+from ...repro.artifacts import Artifact
+from ...repro.budgets import BudgetTable
+from ...repro.experiment import Experiment, TrainContext
+from ...runtime import configure_torch, seed_everything
+
+#: Held-out evaluation tasks are env seeds from here on (training worlds come
+#: from the training env's own random stream, never from these seeds).
+TEST_SEED_BASE = 1_000_000
+
+PROTOCOLS = ("thesis", "consequences")
+
+
+# -- the Q network of Fig 4.8 -------------------------------------------------------
+
+
+def q_network(n_inputs: int = 74, hidden: Sequence[int] = (512, 512), n_actions: int = 5) -> nn.Sequential:
+    """Fig 4.8: dense ReLU layers and a linear output, one Q value per action.
+
+    Laid out exactly as SB3's ``create_mlp`` so its ``q_net`` weights load as is.
+    """
+    layers: list[nn.Module] = []
+    sizes = [n_inputs, *hidden]
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        layers += [nn.Linear(a, b), nn.ReLU()]
+    layers.append(nn.Linear(sizes[-1], n_actions))
+    return nn.Sequential(*layers)
+
+
+def greedy(network: nn.Module) -> Callable[[np.ndarray], np.ndarray]:
+    """``(n, 74)`` observations -> ``(n,)`` greedy actions (argmax_a Q)."""
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return network(torch.as_tensor(obs, dtype=torch.float32)).argmax(dim=1).numpy()
+    return act
+
+
+# -- environments of each agent and protocol ------------------------------------------
+
+
+def env_config(agent: str, protocol: str = "thesis", **overrides) -> OutdoorNavConfig:
+    """The task as agent ``agent`` sees it: ``A`` (ground truth), ``B`` (A's
+    network on FastSLAM) or ``C`` (FastSLAM, ``r_lost``), under ``protocol``."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
+    if agent == "A":
+        base = dict(localisation="ground_truth", lost_terminates=False)
+    elif agent in ("B", "C"):
+        base = dict(localisation="fastslam", lost_terminates=protocol == "thesis")
+    else:
+        raise ValueError(f"agent must be 'A', 'B' or 'C', got {agent!r}")
+    return OutdoorNavConfig(**(base | overrides))
+
+
+def training_env_config(agent: str) -> OutdoorNavConfig:
+    """A trains on ground truth without r_lost; C on FastSLAM with r_lost ending the episode."""
+    if agent not in ("A", "C"):
+        raise ValueError(f"only agents A and C are trained, got {agent!r}")
+    return env_config(agent, "thesis")
+
+
+# -- evaluation ---------------------------------------------------------------------------
+
+
+@dataclass
+class Evaluation:
+    """Outcomes of one policy on a set of test tasks."""
+
+    seeds: np.ndarray
+    outcomes: np.ndarray  # (n,) strings from OUTCOMES
+    ever_lost: np.ndarray  # (n,) bool
+    lengths: np.ndarray  # (n,) steps
+    returns: np.ndarray  # (n,) undiscounted
+    records: list[EpisodeRecord] | None = None
+    worlds: list | None = None
+
+    def rate(self, outcome: str) -> float:
+        return float(np.mean(self.outcomes == outcome))
+
+    @property
+    def success_rate(self) -> float:
+        """Eq 4.5: N_success / N_all."""
+        return self.rate("success")
+
+    @property
+    def success_standard_error(self) -> float:
+        p, n = self.success_rate, len(self.outcomes)
+        return float(np.sqrt(p * (1 - p) / n))
+
+    def rates(self) -> dict[str, float]:
+        out = {o: self.rate(o) for o in OUTCOMES}
+        out["ever_lost"] = float(np.mean(self.ever_lost))
+        return out
+
+
+def test_seeds(n: int) -> np.ndarray:
+    return TEST_SEED_BASE + np.arange(n)
+
+
+def evaluate(policy: Callable[[np.ndarray], np.ndarray], config: OutdoorNavConfig,
+             seeds: Sequence[int], *, keep_records: bool = False) -> Evaluation:
+    """Run one episode per seed, all in lockstep; the policy sees a batch per step."""
+    seeds = np.asarray(seeds, dtype=int)
+    if seeds.size == 0:
+        raise ValueError("evaluate needs at least one seed")
+    envs = [OutdoorNavEnv(config) for _ in seeds]
+    obs = np.stack([env.reset(seed=int(s))[0] for env, s in zip(envs, seeds)])
+    n = len(seeds)
+    outcomes = np.empty(n, dtype=object)
+    ever_lost = np.zeros(n, dtype=bool)
+    lengths = np.zeros(n, dtype=int)
+    returns = np.zeros(n)
+    alive = np.ones(n, dtype=bool)
+    while alive.any():
+        idx = np.flatnonzero(alive)
+        actions = policy(obs[idx])
+        for i, a in zip(idx, actions):
+            obs[i], reward, terminated, truncated, info = envs[i].step(int(a))
+            returns[i] += reward
+            lengths[i] += 1
+            if terminated or truncated:
+                alive[i] = False
+                outcomes[i] = info["outcome"]
+                ever_lost[i] = info["ever_lost"]
+    return Evaluation(seeds, outcomes.astype(str), ever_lost, lengths, returns,
+                      [e.record for e in envs] if keep_records else None,
+                      [e.world for e in envs] if keep_records else None)
+
+
+# -- training ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One DQN training run (Table 4.1 where the thesis gives a value)."""
+
+    agent: str  # "A" or "C"
+    episodes: int
+    eval_every: int  # episodes between success-rate evaluations (Fig 4.12)
+    eval_tasks: int  # test tasks per evaluation (the thesis: 100)
+    seed: int = 0
+    learning_rate: float = 2.5e-4  # Table 4.1
+    gamma: float = 0.99  # Table 4.1
+    epsilon_decay: float = 0.998  # Table 4.1, per episode
+    epsilon_min: float = 0.01  # ours: the thesis gives none
+    replay_buffer: int = 1_000_000  # Table 4.1
+    target_update_episodes: int = 10  # Table 4.1
+    batch_size: int = 64  # ours
+    learning_starts: int = 1_000  # steps of random play before learning (ours)
+    hidden: tuple[int, ...] = (512, 512)  # Fig 4.8
+    checkpoint_every: int = 500  # episodes
+    #: The training task, filled in from ``agent``; part of the config hash, so a
+    #: change to the task's defaults invalidates stored agents.
+    env: OutdoorNavConfig | None = None
+
+    def __post_init__(self) -> None:
+        if self.env is None:
+            object.__setattr__(self, "env", training_env_config(self.agent))
+
+
+def _make_model(cfg: TrainConfig, env):
+    from stable_baselines3 import DQN
+
+    return DQN(
+        "MlpPolicy", env, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
+        buffer_size=cfg.replay_buffer, learning_starts=cfg.learning_starts,
+        batch_size=cfg.batch_size, train_freq=1, gradient_steps=1,
+        exploration_initial_eps=1.0, exploration_final_eps=cfg.epsilon_min,
+        policy_kwargs=dict(net_arch=list(cfg.hidden)), seed=cfg.seed, verbose=0, device="cpu",
+    )
+
+
+def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
+    """Train agent ``cfg.agent`` for ``cfg.episodes`` episodes, evaluating the
+    greedy policy on ``cfg.eval_tasks`` test tasks every ``cfg.eval_every``
+    episodes under the thesis protocol. Checkpoints (model, replay buffer,
+    schedule, curve) every ``cfg.checkpoint_every`` episodes, and resumes."""
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.monitor import Monitor
+
+    from ...rl.episode_schedule import EpisodeSchedule
+
+    configure_torch()
+    seed_everything(cfg.seed)
+    env = Monitor(OutdoorNavEnv(cfg.env))
+    eval_config = cfg.env
+    seeds = test_seeds(cfg.eval_tasks)
+    curve: dict[str, list] = {"episode": [], "success_rate": [], "lost_rate": [], "collision_rate": []}
+    schedule = EpisodeSchedule(epsilon_decay=cfg.epsilon_decay, epsilon_min=cfg.epsilon_min,
+                               target_update_episodes=cfg.target_update_episodes,
+                               max_episodes=cfg.episodes)
+    ckpt = ctx.checkpoint_dir
+    resumed = (ckpt / "schedule.json").is_file()
+    if resumed:
+        model = DQN.load(ckpt / "model.zip", env=env, device="cpu")
+        model.load_replay_buffer(ckpt / "replay.pkl")
+        saved = json.loads((ckpt / "schedule.json").read_text())
+        schedule.load_state(saved["schedule"])
+        curve = saved["curve"]
+    else:
+        model = _make_model(cfg, env)
+
+    bar = ctx.progress(total=cfg.episodes, desc=f"agent {cfg.agent} (seed {cfg.seed})",
+                       initial=schedule.episodes, unit="ep")
+
+    def evaluate_now(episodes: int) -> None:
+        network = q_network(74, cfg.hidden, 5)
+        network.load_state_dict(model.q_net.q_net.state_dict())
+        result = evaluate(greedy(network), eval_config, seeds)
+        curve["episode"].append(episodes)
+        curve["success_rate"].append(result.success_rate)
+        curve["lost_rate"].append(result.rate("lost"))
+        curve["collision_rate"].append(result.rate("collision"))
+        bar.set_postfix(success=f"{result.success_rate:.2f}", eps=f"{schedule.epsilon:.2f}")
+
+    def checkpoint(episodes: int) -> None:
+        if episodes >= cfg.episodes:
+            return
+        with atomic.atomic_directory(ckpt) as tmp:
+            model.save(tmp / "model.zip")
+            model.save_replay_buffer(tmp / "replay.pkl")
+            atomic.write_json(tmp / "schedule.json", {"schedule": schedule.state(), "curve": curve})
+
+    schedule.hooks = [(1, lambda _e: bar.update(1)), (cfg.eval_every, evaluate_now),
+                      (cfg.checkpoint_every, checkpoint)]
+    if not resumed:
+        evaluate_now(0)
+    model.learn(total_timesteps=10**10, callback=schedule, reset_num_timesteps=not resumed)
+    bar.close()
+    if not curve["episode"] or curve["episode"][-1] != schedule.episodes:
+        evaluate_now(schedule.episodes)
+
+    weights = {k: v.detach().clone().float() for k, v in model.q_net.q_net.state_dict().items()}
+    returns = np.asarray(schedule.episode_returns, dtype=np.float32)
+    return Artifact(
+        state={"q_network": weights, "episode_returns": torch.from_numpy(returns)},
+        metrics={"curve": curve, "final_success_rate": curve["success_rate"][-1],
+                 "episodes": schedule.episodes, "steps": int(model.num_timesteps),
+                 "eval_tasks": cfg.eval_tasks, "test_seed_base": TEST_SEED_BASE},
+        provenance={"resumed_from_checkpoint": resumed},
+    )
+
+
+def load_network(state: dict, hidden: Sequence[int] = (512, 512)) -> nn.Sequential:
+    """The trained Fig 4.8 network from an artifact's state."""
+    network = q_network(74, hidden, 5)
+    network.load_state_dict(state["q_network"])
+    network.eval()
+    return network
+
+
+_BASE = dict(eval_tasks=100)
+AGENT_A = Experiment(
+    "ch4.outdoor.agent_a",
+    BudgetTable(
+        smoke=TrainConfig("A", episodes=4, eval_every=2, eval_tasks=3, learning_starts=50,
+                          replay_buffer=5_000, checkpoint_every=2),
+        ci=TrainConfig("A", episodes=300, eval_every=100, eval_tasks=20, epsilon_decay=0.99,
+                       replay_buffer=100_000),
+        paper=TrainConfig("A", episodes=3000, eval_every=250, **_BASE),
+    ),
+    train, description="agent A: DQN trained with the ground-truth pose, no r_lost",
+)
+AGENT_C = Experiment(
+    "ch4.outdoor.agent_c",
+    BudgetTable(**{b.value: dataclasses.replace(AGENT_A.configs[b], agent="C", env=None)
+                   for b in AGENT_A.configs}),
+    train, description="agent C: DQN trained on FastSLAM estimates with r_lost",
+)
+#: Seeds per budget (the issue asks for at least 3 at paper).
+SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
+#: Test tasks per final evaluation (the thesis: 100).
+EVAL_TASKS = BudgetTable(smoke=4, ci=30, paper=100)

@@ -1,0 +1,94 @@
+"""Per-episode schedules for stable-baselines3 DQN (thesis Table 4.1, Algorithm 1).
+
+SB3's DQN decays epsilon linearly in *steps* and copies its target network
+every *n steps*. The thesis decays epsilon by a factor 0.998 per *episode*
+and copies the target network every 10 *episodes*. :class:`EpisodeSchedule`
+is an SB3 callback that replaces both schedules with the per-episode ones,
+stops training after a number of episodes, and calls hooks at episode ends
+(periodic evaluation, checkpoints).
+
+Exploration follows the standard epsilon-greedy convention: a random action
+with probability epsilon, the greedy one otherwise. (Algorithm 1, line 8,
+reads the other way round; we take it as a slip, as every DQN does this.)
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+#: So large that SB3's own step-based target copy never fires.
+NEVER = 2**62
+
+
+class EpisodeSchedule(BaseCallback):
+    """Epsilon ``max(epsilon_min, epsilon_start * decay**episodes)`` and a hard
+    target copy every ``target_update_episodes`` episodes.
+
+    ``hooks``: ``(every, fn)`` pairs; ``fn(episodes_done)`` runs after every
+    ``every``-th episode. Training stops once ``max_episodes`` episodes ended.
+    ``episodes`` and ``epsilon`` are plain attributes, saved and restored by
+    checkpoints through :meth:`state` / :meth:`load_state`.
+    """
+
+    def __init__(self, *, epsilon_decay: float = 0.998, epsilon_start: float = 1.0,
+                 epsilon_min: float = 0.01, target_update_episodes: int = 10,
+                 max_episodes: int | None = None,
+                 hooks: list[tuple[int, Callable[[int], None]]] | None = None):
+        super().__init__()
+        if not 0.0 < epsilon_decay <= 1.0:
+            raise ValueError(f"epsilon_decay must lie in (0, 1], got {epsilon_decay!r}")
+        if not 0.0 <= epsilon_min <= epsilon_start <= 1.0:
+            raise ValueError(f"need 0 <= epsilon_min <= epsilon_start <= 1, got "
+                             f"{epsilon_min!r}, {epsilon_start!r}")
+        if target_update_episodes < 1:
+            raise ValueError(f"target_update_episodes must be >= 1, got {target_update_episodes!r}")
+        self.epsilon_decay = epsilon_decay
+        self.epsilon_start = epsilon_start
+        self.epsilon_min = epsilon_min
+        self.target_update_episodes = target_update_episodes
+        self.max_episodes = max_episodes
+        self.hooks = list(hooks or [])
+        self.episodes = 0
+        self.target_updates = 0
+        self.episode_returns: list[float] = []
+        self._running_return: np.ndarray | None = None
+
+    @property
+    def epsilon(self) -> float:
+        return max(self.epsilon_min, self.epsilon_start * self.epsilon_decay**self.episodes)
+
+    def state(self) -> dict:
+        return {"episodes": self.episodes, "target_updates": self.target_updates,
+                "episode_returns": list(self.episode_returns)}
+
+    def load_state(self, state: dict) -> None:
+        self.episodes = int(state["episodes"])
+        self.target_updates = int(state["target_updates"])
+        self.episode_returns = list(state["episode_returns"])
+
+    def _on_training_start(self) -> None:
+        self.model.target_update_interval = NEVER
+        self.model.exploration_schedule = lambda _progress: self.epsilon
+        self.model.exploration_rate = self.epsilon
+        self._running_return = np.zeros(self.training_env.num_envs)
+
+    def copy_target(self) -> None:
+        """theta^- <- theta (Algorithm 1, line 18)."""
+        self.model.q_net_target.load_state_dict(self.model.q_net.state_dict())
+        self.target_updates += 1
+
+    def _on_step(self) -> bool:
+        self._running_return += self.locals["rewards"]
+        for i in np.flatnonzero(self.locals["dones"]):
+            self.episodes += 1
+            self.episode_returns.append(float(self._running_return[i]))
+            self._running_return[i] = 0.0
+            if self.episodes % self.target_update_episodes == 0:
+                self.copy_target()
+            for every, fn in self.hooks:
+                if self.episodes % every == 0:
+                    fn(self.episodes)
+        return self.max_episodes is None or self.episodes < self.max_episodes
