@@ -10,13 +10,18 @@ from start to goal often crosses ground where no landmark is within range.
 Layouts (``LAYOUTS``):
 
 - ``yard``: two parallel building walls of landmarks with an open yard
-  between them (Fig 4.1); start along one wall, goal along the other.
+  between them, closed at one end by a third wall (Fig 4.1); start along one
+  wall, goal along the other, so the straight crossing is blind and the safe
+  route runs round the closed end.
 - ``courtyard``: landmarks along all four sides of a square, empty inside.
 - ``clusters``: a few tight clusters separated by open ground.
 - ``scattered``: sparse landmarks at random, with uneven density.
 
 Start and goal are placed near landmarks (so the robot can localise at both
-ends) and away from obstacles. Units are metres and radians.
+ends) and away from obstacles, and every world is *feasible*: some
+collision-free route from start to goal keeps at least ``min_landmarks``
+landmarks in range all the way (:func:`safe_route`). A localisation-safe
+agent can therefore succeed on every task. Units are metres and radians.
 """
 
 from __future__ import annotations
@@ -84,7 +89,10 @@ def _layout_yard(rng, size):
     # a second row behind each wall: the building's depth
     left2 = _wall(rng, (x0 - 2.5, y_lo), (x0 - 2.5, y_hi), spacing * 1.5, 0.4)
     right2 = _wall(rng, (x0 + width + 2.5, y_lo), (x0 + width + 2.5, y_hi), spacing * 1.5, 0.4)
-    lm = np.vstack([left, right, left2, right2])
+    # the closed end: a wall joining the two buildings at the top or the bottom
+    end_y = y_hi if rng.random() < 0.5 else y_lo
+    end = _wall(rng, (x0, end_y), (x0 + width, end_y), spacing, 0.25)
+    lm = np.vstack([left, right, left2, right2, end])
     sides = {"start": ("x", x0 + 2.6, (y_lo, y_hi)), "goal": ("x", x0 + width - 2.6, (y_lo, y_hi))}
     if rng.random() < 0.5:
         sides = {"start": sides["goal"], "goal": sides["start"]}
@@ -151,14 +159,85 @@ def _sample_free_point(rng, world_lm, size, *, sensing_range, min_landmarks, cle
     return None
 
 
+def safe_cells(world: OutdoorWorld, sensing_range: float, min_landmarks: int,
+               resolution: float = 0.5, clearance: float = 1.3) -> tuple[np.ndarray, np.ndarray]:
+    """Grid of cell centres ``(H, W, 2)`` and a mask ``(H, W)`` of cells where a
+    robot sees at least ``min_landmarks`` landmarks and is at least
+    ``clearance`` landmark radii from every landmark centre."""
+    x0, x1, y0, y1 = world.bounds
+    xs = np.arange(x0 + resolution / 2, x1, resolution)
+    ys = np.arange(y0 + resolution / 2, y1, resolution)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1)
+    d = world.distances(grid)
+    mask = (np.sum(d <= sensing_range, axis=-1) >= min_landmarks) & \
+        (np.min(d, axis=-1) >= clearance * world.landmark_radius)
+    return grid, mask
+
+
+def _cell(world: OutdoorWorld, xy: np.ndarray, resolution: float) -> tuple[int, int]:
+    x0, _, y0, _ = world.bounds
+    return int((xy[1] - y0) // resolution), int((xy[0] - x0) // resolution)
+
+
+def safe_path_exists(world: OutdoorWorld, sensing_range: float = 5.0, min_landmarks: int = 2,
+                     resolution: float = 0.5) -> bool:
+    """Whether start and goal lie in one connected region of safe cells."""
+    from scipy import ndimage
+
+    _, mask = safe_cells(world, sensing_range, min_landmarks, resolution)
+    labels, _ = ndimage.label(mask)
+    a = labels[_cell(world, world.start[:2], resolution)]
+    b = labels[_cell(world, world.goal, resolution)]
+    return bool(a and a == b)
+
+
+def safe_route(world: OutdoorWorld, sensing_range: float = 5.0, min_landmarks: int = 2,
+               resolution: float = 0.5) -> np.ndarray | None:
+    """Shortest route ``(K, 2)`` over safe cells (8-connected), or None.
+
+    Used to draw the detour of Fig 4.1 and to check feasibility, not by any
+    agent: the agents never see the map.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    grid, mask = safe_cells(world, sensing_range, min_landmarks, resolution)
+    h, w = mask.shape
+    index = -np.ones(mask.shape, dtype=int)
+    index[mask] = np.arange(mask.sum())
+    rows, cols, costs = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):  # each undirected neighbour pair once
+        cols_a, cols_b = (slice(0, w - dc), slice(dc, w)) if dc >= 0 else (slice(-dc, w), slice(0, w + dc))
+        a, b = index[0:h - dr, cols_a], index[dr:h, cols_b]
+        ok = (a >= 0) & (b >= 0)
+        rows.append(a[ok])
+        cols.append(b[ok])
+        costs.append(np.full(ok.sum(), np.hypot(dr, dc) * resolution))
+    graph = csr_matrix((np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(mask.sum(),) * 2)
+    start, goal = index[_cell(world, world.start[:2], resolution)], index[_cell(world, world.goal, resolution)]
+    if start < 0 or goal < 0:
+        return None
+    dist, pred = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
+    if not np.isfinite(dist[goal]):
+        return None
+    path = [goal]
+    while path[-1] != start:
+        path.append(pred[path[-1]])
+    cells = grid[mask][path[::-1]]
+    return np.vstack([world.start[:2], cells, world.goal])
+
+
 def generate_world(rng: np.random.Generator, layout: str | None = None, *, size: float = 30.0,
                    landmark_radius: float = 1.0, sensing_range: float = 5.0,
-                   min_landmarks: int = 2, min_start_goal_distance: float = 10.0) -> OutdoorWorld:
+                   min_landmarks: int = 2, min_start_goal_distance: float = 10.0,
+                   require_safe_route: bool = True) -> OutdoorWorld:
     """Draw a random world (``layout=None`` picks one of ``LAYOUTS`` uniformly).
 
     Start and goal each have at least ``min_landmarks`` landmarks within
     ``sensing_range`` and at least 1.6 obstacle radii of clearance; they are at
-    least ``min_start_goal_distance`` apart.
+    least ``min_start_goal_distance`` apart; with ``require_safe_route`` a
+    localisation-safe, collision-free route joins them (:func:`safe_path_exists`).
     """
     if layout is None:
         layout = LAYOUTS[int(rng.integers(len(LAYOUTS)))]
@@ -179,8 +258,11 @@ def generate_world(rng: np.random.Generator, layout: str | None = None, *, size:
         else:
             continue
         heading = rng.uniform(-np.pi, np.pi)
-        return OutdoorWorld(lm, np.array([*start, heading]), goal, layout, landmark_radius,
-                            (0.0, size, 0.0, size))
+        world = OutdoorWorld(lm, np.array([*start, heading]), goal, layout, landmark_radius,
+                             (0.0, size, 0.0, size))
+        if require_safe_route and not safe_path_exists(world, sensing_range, min_landmarks):
+            continue
+        return world
     raise RuntimeError(f"could not place start and goal in a {layout!r} world after 50 attempts")
 
 

@@ -45,3 +45,26 @@ def test_bad_input():
         OutdoorWorld(np.zeros((3, 3)), start=[0, 0, 0], goal=[1, 1], layout="x")
     with pytest.raises(ValueError, match="NaN"):
         OutdoorWorld(np.array([[np.nan, 0.0]]), start=[0, 0, 0], goal=[1, 1], layout="x")
+
+
+def test_every_generated_world_has_a_safe_route():
+    from locsafe_core.sim.outdoor_world import safe_cells, safe_route
+
+    rng = np.random.default_rng(2)
+    for layout in LAYOUTS:
+        w = generate_world(rng, layout)
+        route = safe_route(w, 5.0, 2)
+        assert route is not None
+        # every interior point of the route sees two landmarks and is collision-free
+        assert np.all(w.landmarks_in_range(route[1:-1], 5.0) >= 2)
+        assert not np.any(w.collides(route))
+        assert np.all(np.linalg.norm(np.diff(route, axis=0), axis=1) < 1.0)  # a connected polyline
+
+
+def test_infeasible_world_has_no_route():
+    from locsafe_core.sim.outdoor_world import safe_path_exists, safe_route
+
+    # two landmark pairs 20 m apart: nothing in range in between
+    w = OutdoorWorld(np.array([[2.0, 10.0], [2.0, 12.0], [26.0, 10.0], [26.0, 12.0]]),
+                     start=[4.0, 11.0, 0.0], goal=[24.0, 11.0], layout="test")
+    assert not safe_path_exists(w) and safe_route(w) is None

@@ -1,0 +1,90 @@
+"""Chapter 4a experiment machinery: schedules, training, evaluation, resume."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from locsafe_core.experiments.ch4 import outdoor
+from locsafe_core.repro import train_or_load
+from locsafe_core.rl.episode_schedule import EpisodeSchedule
+
+
+def test_q_network_is_fig_4_8():
+    net = outdoor.q_network()
+    shapes = [tuple(p.shape) for p in net.parameters()]
+    assert shapes == [(512, 74), (512,), (512, 512), (512,), (5, 512), (5,)]
+    assert isinstance(net[-1], torch.nn.Linear)  # linear output
+
+
+def test_epsilon_schedule_is_per_episode():
+    s = EpisodeSchedule(epsilon_decay=0.998, epsilon_min=0.01)
+    s.episodes = 0
+    assert s.epsilon == 1.0
+    s.episodes = 1000
+    assert s.epsilon == pytest.approx(0.998**1000)
+    s.episodes = 10_000
+    assert s.epsilon == 0.01
+    with pytest.raises(ValueError, match="epsilon_decay"):
+        EpisodeSchedule(epsilon_decay=1.5)
+
+
+def test_agent_configs():
+    a, c = outdoor.AGENT_A.config("paper"), outdoor.AGENT_C.config("paper")
+    assert a.env.localisation == "ground_truth" and not a.env.lost_terminates
+    assert c.env.localisation == "fastslam" and c.env.lost_terminates and c.env.r_lost == -300
+    assert (a.learning_rate, a.gamma, a.epsilon_decay, a.replay_buffer, a.target_update_episodes) == \
+        (2.5e-4, 0.99, 0.998, 1_000_000, 10)  # Table 4.1
+    assert a.episodes >= 3000 and a.eval_tasks == 100
+    b = outdoor.env_config("B", "consequences")
+    assert b.localisation == "fastslam" and not b.lost_terminates
+    with pytest.raises(ValueError, match="protocol"):
+        outdoor.env_config("C", "lenient")
+
+
+def test_evaluation_is_deterministic_and_counts_outcomes():
+    net = outdoor.q_network()
+    torch.manual_seed(0)
+    policy = outdoor.greedy(net)
+    cfg = outdoor.env_config("C", "thesis")
+    seeds = outdoor.test_seeds(6)
+    a = outdoor.evaluate(policy, cfg, seeds)
+    b = outdoor.evaluate(policy, cfg, seeds)
+    assert np.array_equal(a.outcomes, b.outcomes) and np.array_equal(a.returns, b.returns)
+    assert sum(a.rates()[o] for o in ("success", "false_arrival", "collision", "lost", "timeout")) \
+        == pytest.approx(1.0)
+
+
+def test_smoke_training_trains_loads_and_targets_copy():
+    res = train_or_load(outdoor.AGENT_C, "smoke")
+    assert not res.loaded and res.metrics["episodes"] == 4
+    assert res.metrics["curve"]["episode"] == [0, 2, 4]
+    net = outdoor.load_network(res.state)
+    again = train_or_load(outdoor.AGENT_C, "smoke")
+    assert again.loaded
+    for p, q in zip(net.state_dict().values(), outdoor.load_network(again.state).state_dict().values()):
+        assert torch.equal(p, q)
+
+
+def test_training_resumes_from_checkpoint(monkeypatch):
+    """A run interrupted after its first checkpoint continues from it."""
+    from locsafe_core.rl import episode_schedule
+
+    calls = {"n": 0}
+
+    real_on_step = episode_schedule.EpisodeSchedule._on_step
+
+    def interrupting(self):
+        keep = real_on_step(self)
+        if self.episodes == 3 and calls["n"] == 0:  # after the checkpoint at episode 2
+            calls["n"] += 1
+            raise KeyboardInterrupt
+        return keep
+
+    monkeypatch.setattr(episode_schedule.EpisodeSchedule, "_on_step", interrupting)
+    with pytest.raises(KeyboardInterrupt):
+        train_or_load(outdoor.AGENT_A, "smoke")
+    res = train_or_load(outdoor.AGENT_A, "smoke")
+    assert res.provenance["resumed_from_checkpoint"] is True
+    assert res.metrics["episodes"] == 4
