@@ -25,6 +25,10 @@ PENDING: dict[str, str] = {
     "ch3.tabular": "issue 3",
     "ch3.dqn": "issue 3",
     "ch3.ppo": "issue 3",
+    # Chapter 4b (indoor lidar navigation) has no issue yet; 4a is issue 4.
+    **{i: "Chapter 4b (indoor), not filed yet" for i in (
+        "fig4.3", "fig4.4", "fig4.6", "fig4.13", "fig4.14", "fig4.15", "fig4.16", "fig4.17",
+        "fig4.18", "fig4.19", "fig4.20", "fig4.21", "fig4.22")},
 }
 
 NOTEBOOK_TIMES: dict[str, float] = {}

@@ -102,7 +102,7 @@ def draw_network(module, *, input_label: str = "", output_label: str = "",
     fig, ax = plt.subplots(figsize=figsize)
     heights = [0.8 + np.log2(w) / 3 for _, w, _ in layers]
     for i, ((kind, width, act), h) in enumerate(zip(layers, heights)):
-        x = 2.2 * i
+        x = 3.0 * i
         color = "#e3f1df" if kind == "input" else ("#f6ead4" if i == len(layers) - 1 else "#dbe9f6")
         ax.add_patch(FancyBboxPatch((x - 0.5, -h / 2), 1.0, h, boxstyle="round,pad=0.05",
                                     facecolor=color, edgecolor="#30475e", lw=1.3))
@@ -111,11 +111,11 @@ def draw_network(module, *, input_label: str = "", output_label: str = "",
         sub = "input" if kind == "input" else f"{act}"
         ax.text(x, -h / 2 - 0.25, sub + (f"\n{label}" if label else ""), ha="center", va="top", fontsize=9)
         if i:
-            ax.add_patch(FancyArrowPatch((x - 1.65, 0), (x - 0.55, 0), arrowstyle="-|>",
+            ax.add_patch(FancyArrowPatch((x - 2.45, 0), (x - 0.55, 0), arrowstyle="-|>",
                                          mutation_scale=14, color="#30475e"))
-            ax.text(x - 1.1, 0.25, f"{n_params[i]:,} params", ha="center", va="bottom", fontsize=7.5,
+            ax.text(x - 1.5, 0.12, f"{n_params[i]:,}\nparams", ha="center", va="bottom", fontsize=7.5,
                     color="0.3")
-    ax.set_xlim(-1.2, 2.2 * (len(layers) - 1) + 1.2)
+    ax.set_xlim(-1.2, 3.0 * (len(layers) - 1) + 1.2)
     ax.set_ylim(-max(heights) / 2 - 1.2, max(heights) / 2 + 0.4)
     ax.set_aspect("equal")
     ax.axis("off")

@@ -61,8 +61,9 @@ def episode_grid(worlds, records, outcomes, *, ncols: int = 3, show_estimate: bo
     for ax in axes.flat[n:]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), frameon=False)
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 3 * ncols), frameon=False,
+               fontsize=9)
     if suptitle:
-        fig.suptitle(suptitle)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
+        fig.suptitle(suptitle, y=0.995)
+    fig.tight_layout(rect=(0, 0, 1, 0.9 if ncols == 1 else 0.93))
     return fig

@@ -195,7 +195,8 @@ class TrainConfig:
             object.__setattr__(self, "env", training_env_config(self.agent))
 
 
-def _make_model(cfg: TrainConfig, env):
+def make_model(cfg: TrainConfig, env):
+    """The SB3 DQN of Table 4.1 / Fig 4.8 for ``cfg`` on ``env``."""
     from stable_baselines3 import DQN
 
     return DQN(
@@ -235,7 +236,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         schedule.load_state(saved["schedule"])
         curve = saved["curve"]
     else:
-        model = _make_model(cfg, env)
+        model = make_model(cfg, env)
 
     bar = ctx.progress(total=cfg.episodes, desc=f"agent {cfg.agent} (seed {cfg.seed})",
                        initial=schedule.episodes, unit="ep")
@@ -284,6 +285,44 @@ def load_network(state: dict, hidden: Sequence[int] = (512, 512)) -> nn.Sequenti
     network.load_state_dict(state["q_network"])
     network.eval()
     return network
+
+
+#: The settings compared on the same test tasks: (agent, what it is run on, protocol).
+SETTINGS = (
+    ("A", "ground truth", "thesis"),
+    ("B", "FastSLAM", "thesis"),
+    ("C", "FastSLAM", "thesis"),
+    ("B", "FastSLAM", "consequences"),
+    ("C", "FastSLAM", "consequences"),
+)
+
+
+def compare_agents(a_networks: Sequence[nn.Module], c_networks: Sequence[nn.Module], n_tasks: int,
+                   *, keep_records: bool = True) -> dict[tuple[str, str, str], list[Evaluation]]:
+    """Every setting of :data:`SETTINGS` on the same ``n_tasks`` test tasks,
+    one evaluation per trained seed (records kept for the first seed)."""
+    seeds = test_seeds(n_tasks)
+    out: dict[tuple[str, str, str], list[Evaluation]] = {}
+    for agent, runs_on, protocol in SETTINGS:
+        networks = c_networks if agent == "C" else a_networks
+        config = env_config(agent, protocol)
+        out[(agent, runs_on, protocol)] = [
+            evaluate(greedy(net), config, seeds, keep_records=keep_records and i == 0)
+            for i, net in enumerate(networks)]
+    return out
+
+
+def rates_table(results: dict[tuple[str, str, str], list[Evaluation]]) -> list[dict]:
+    """One row per setting: each outcome's rate, mean (and std over seeds)."""
+    rows = []
+    for (agent, runs_on, protocol), evals in results.items():
+        row = {"agent": agent, "runs on": runs_on, "protocol": protocol, "seeds": len(evals)}
+        for key in (*OUTCOMES, "ever_lost"):
+            values = np.array([e.rates()[key] for e in evals])
+            row[key] = float(values.mean())
+            row[f"{key}_std"] = float(values.std())
+        rows.append(row)
+    return rows
 
 
 _BASE = dict(eval_tasks=100)

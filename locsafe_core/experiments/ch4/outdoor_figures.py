@@ -1,0 +1,286 @@
+"""Producers of the Chapter 4a figures and tables (Section 4.1.1 and 4.3.1).
+
+Each function builds one registry figure from library objects; the notebooks
+call them and save the result under its registry id.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ...envs.outdoor_nav import OutdoorNavConfig, OutdoorNavEnv, relative_goal
+from ...plotting.curves import plot_mean_band
+from ...plotting.diagrams import Arrow, Box, draw_block_diagram, draw_network
+from ...plotting.outdoor import draw_episode, draw_world, episode_grid
+from ...sim.outdoor_world import generate_world, safe_route, straight_line_blind_fraction
+from ...slam.trilateration import likelihood_modes, range_log_likelihood
+from . import outdoor
+
+
+def _polyline(points: np.ndarray, step: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+    """Resample a polyline every ``step`` metres; returns points and arc length."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s = np.r_[0.0, np.cumsum(seg)]
+    t = np.arange(0.0, s[-1], step)
+    return np.stack([np.interp(t, s, points[:, 0]), np.interp(t, s, points[:, 1])], axis=1), t
+
+
+def yard_figure(seed: int = 3, sensing_range: float = 5.0, min_landmarks: int = 2):
+    """Fig 4.1 from a generated yard world: the straight path and the safe
+    detour, and the number of landmarks in range along each.
+
+    Returns the figure and the blind fractions ``(straight, detour)``.
+    """
+    rng = np.random.default_rng(seed)
+    world = generate_world(rng, "yard", sensing_range=sensing_range, min_landmarks=min_landmarks)
+    straight = np.vstack([world.start[:2], world.goal])
+    detour = safe_route(world, sensing_range, min_landmarks)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.8), gridspec_kw={"width_ratios": [1.1, 1]})
+    draw_world(ax, world)
+    ax.plot(*straight.T, "k--", lw=1.6, label="straight path")
+    ax.plot(*detour.T, color="tab:green", lw=2.0, label="detour along the buildings")
+    pts, _ = _polyline(straight)
+    counts = world.landmarks_in_range(pts, sensing_range)
+    worst = pts[np.argmin(counts)]
+    ax.add_patch(plt.Circle(worst, sensing_range, fill=False, color="tab:red", lw=1.3,
+                            label=f"{sensing_range:g} m sensing range mid-yard"))
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=8, frameon=False)
+    ax.set_title("(a) a yard between two buildings")
+    fractions = []
+    for path, label, style in ((straight, "straight path", "k--"), (detour, "detour", "g-")):
+        p, s = _polyline(path)
+        n = world.landmarks_in_range(p, sensing_range)
+        fractions.append(float(np.mean(n < min_landmarks)))
+        ax2.plot(s, n, style, lw=1.6, label=f"{label} ({s[-1]:.0f} m)")
+    ax2.axhline(min_landmarks, color="tab:red", lw=1, ls=":", label=f"threshold ({min_landmarks})")
+    ax2.set_xlabel("distance travelled (m)")
+    ax2.set_ylabel(f"landmarks within {sensing_range:g} m")
+    ax2.set_title("(b) what the sensor sees along each path")
+    ax2.legend(frameon=False, fontsize=9)
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig, tuple(fractions)
+
+
+def range_ambiguity_figure(sigma: float = 0.15, seed: int = 0):
+    """Fig 4.2: the position likelihood from ranges to 1, 2 and 3 landmarks.
+
+    Returns the figure and the number of separated likelihood modes per panel.
+    """
+    rng = np.random.default_rng(seed)
+    truth = np.array([0.8, 1.2])
+    landmarks = np.array([[-2.5, -1.0], [2.8, -0.6], [0.3, 3.8]])
+    xs = np.linspace(-5, 5, 301)
+    grid = np.stack(np.meshgrid(xs, xs), axis=-1)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
+    n_modes = []
+    for k, ax in zip((1, 2, 3), axes):
+        lm = landmarks[:k]
+        ranges = np.linalg.norm(lm - truth, axis=1) + rng.normal(0.0, sigma, size=k)
+        ll = range_log_likelihood(grid, lm, ranges, sigma)
+        modes = likelihood_modes(grid, ll, threshold=-2.0, min_separation=1.0)
+        n_modes.append(len(modes) if k > 1 else np.inf)
+        ax.imshow(np.exp(ll - ll.max()), origin="lower", extent=(-5, 5, -5, 5), cmap="Blues")
+        ax.scatter(*lm.T, marker="^", s=70, color="black", label="landmarks")
+        ax.plot(*truth, "o", mfc="none", mec="tab:red", ms=11, mew=2, label="true position")
+        if k > 1:
+            ax.scatter(*modes.T, marker="x", color="tab:orange", s=60, lw=2, label="likelihood peaks")
+        label = {1: "a ring", 2: f"{len(modes)} candidate points", 3: f"{len(modes)} point"}[k]
+        ax.set_title(f"{k} landmark{'s' if k > 1 else ''}: {label}")
+        ax.set_xlabel("x (m)")
+        ax.set_aspect("equal")
+    axes[0].set_ylabel("y (m)")
+    axes[2].legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return fig, n_modes
+
+
+def system_overview_figure(env: OutdoorNavEnv, network) -> plt.Figure:
+    """Fig 4.5 drawn from the live objects: sensor, localisation, relative goal,
+    agent, robot, with the shapes of what flows between them."""
+    c = env.config
+    slam = env.slam
+    loc_body = (f"{type(slam).__name__}\n{slam.n_particles} particles" if slam is not None
+                else "ground truth\n(no filter)")
+    layers = [m for m in network if hasattr(m, "out_features")]
+    boxes = [
+        Box("robot", "Robot", f"unicycle, v = {c.linear_velocity:g} m/s\nomega in {list(c.angular_velocities)}",
+            (0, 3), (4.4, 1.6), "#e3f1df"),
+        Box("sensor", "Sensor", f"range & bearing\n<= {c.sensing_range:g} m, 360 deg", (5.5, 3), (3.6, 1.6),
+            "#e3f1df"),
+        Box("loc", "Localisation", loc_body, (10.5, 3), (3.6, 1.6)),
+        Box("goal", "Relative goal", f"{relative_goal.__name__}()\nfrom the estimate", (10.5, -0.5), (3.6, 1.6)),
+        Box("agent", "Agent (DQN)", f"{network[0].in_features} -> " +
+            " -> ".join(str(m.out_features) for m in layers), (0, -0.5), (4.4, 1.6), "#f6ead4"),
+    ]
+    arrows = [
+        Arrow("robot", "sensor", "moves", (0.5, 0), (-0.5, 0), label_offset=(0, 0.35)),
+        Arrow("sensor", "loc", r"$z_t$ (M, 2)", (0.5, 0), (-0.5, 0), label_offset=(0, 0.35)),
+        Arrow("loc", "goal", r"$\hat x_t = (\hat p_x, \hat p_y, \hat\theta)$", (0, -0.5), (0, 0.5),
+              label_offset=(0, 0)),
+        Arrow("goal", "agent", r"$(d_g, \beta)$", (-0.5, 0), (0.5, 0), label_offset=(0, 0.35)),
+        Arrow("sensor", "agent", "36 counts + 36 nearest ranges", (-0.1, -0.5), (0.3, 0.5),
+              label_offset=(0.6, 0.1)),
+        Arrow("agent", "robot", r"turn rate $\omega_t$", (-0.3, 0.5), (-0.3, -0.5), label_offset=(-0.5, 0)),
+    ]
+    return draw_block_diagram(boxes, arrows, figsize=(11, 5.0))
+
+
+def environment_snapshot(config: OutdoorNavConfig, seed: int, steps: int = 40):
+    """Fig 4.7: a world part-way through an episode driven by a goal-seeking
+    heuristic, with the robot, its sensing circle and FastSLAM's landmark map.
+
+    Returns the figure and the env (for inspection).
+    """
+    env = OutdoorNavEnv(config)
+    obs, info = env.reset(seed=seed)
+    for _ in range(steps):
+        beta = obs[-1]
+        action = int(np.clip(np.round(beta / 0.6), -2, 2)) + 2  # turn towards the believed goal
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    fig, ax = plt.subplots(figsize=(6.4, 6.2))
+    estimate = env.slam.landmark_estimate() if env.slam is not None else None
+    draw_world(ax, env.world, landmark_estimate=estimate)
+    pose = env.true_pose
+    ax.add_patch(plt.Circle(pose[:2], config.sensing_range, fill=False, color="tab:green", lw=1.3,
+                            label=f"{config.sensing_range:g} m sensing range"))
+    ax.plot(*pose[:2], "o", color="tab:green", ms=9, mec="darkgreen", zorder=7, label="robot")
+    ax.arrow(pose[0], pose[1], 1.2 * np.cos(pose[2]), 1.2 * np.sin(pose[2]), width=0.12,
+             color="darkgreen", zorder=7)
+    path = np.asarray(env.record.true_path)
+    ax.plot(*path[:, :2].T, color="tab:green", lw=1, alpha=0.6)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=8, frameon=False)
+    fig.tight_layout()
+    return fig, env
+
+
+def table_4_1_rows(cfg: outdoor.TrainConfig) -> list[dict]:
+    """Table 4.1 from the config actually used, with our own additions marked."""
+    return [
+        {"parameter": "learning rate", "value": cfg.learning_rate, "source": "Table 4.1"},
+        {"parameter": "discount factor", "value": cfg.gamma, "source": "Table 4.1"},
+        {"parameter": "epsilon decay rate (per episode)", "value": cfg.epsilon_decay, "source": "Table 4.1"},
+        {"parameter": "replay buffer", "value": cfg.replay_buffer, "source": "Table 4.1"},
+        {"parameter": "target network update", "value": f"every {cfg.target_update_episodes} episodes",
+         "source": "Table 4.1"},
+        {"parameter": "epsilon floor", "value": cfg.epsilon_min, "source": "ours"},
+        {"parameter": "minibatch size", "value": cfg.batch_size, "source": "ours"},
+        {"parameter": "learning starts (steps)", "value": cfg.learning_starts, "source": "ours"},
+        {"parameter": "training episodes", "value": cfg.episodes, "source": "ours (thesis: 3000+)"},
+    ]
+
+
+def table_4_1_numbers(cfg: outdoor.TrainConfig) -> dict:
+    """The Table 4.1 values keyed as the registry keys them."""
+    return {"learning_rate": cfg.learning_rate, "discount": cfg.gamma, "epsilon_decay": cfg.epsilon_decay,
+            "replay_buffer": cfg.replay_buffer,
+            "target_update": f"every {cfg.target_update_episodes} episodes"}
+
+
+def network_figure(network) -> plt.Figure:
+    """Fig 4.8 drawn from the trained network's modules."""
+    return draw_network(network, input_label="36 counts + 36 distances\n+ (d_g, beta)",
+                        output_label="Q(s, a) for 5 turn rates")
+
+
+def success_curve_figure(curves: dict[str, list[dict]], thesis_rate: float | None, budget: str):
+    """Fig 4.12: success rate on the test tasks vs training episode, mean and
+    spread over seeds, per agent; the thesis's final rate as a dotted line."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for label, runs in curves.items():
+        x = runs[0]["episode"]
+        ys = np.array([r["success_rate"] for r in runs])
+        plot_mean_band(ax, x, ys, label=label)
+    if thesis_rate is not None:
+        ax.axhline(thesis_rate, color="0.3", ls=":", lw=1.2, label=f"thesis, after 3000 episodes ({thesis_rate:.2f})")
+    ax.set_xlabel("training episode")
+    ax.set_ylabel("success rate on test tasks")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False, fontsize=9)
+    ax.set_title(f"success rate during training (budget {budget})", fontsize=10)
+    return fig
+
+
+def pose_errors(record) -> np.ndarray:
+    """Position error |true - estimated| (m) at every step of an episode."""
+    t = np.asarray(record.true_path)[:, :2]
+    e = np.asarray(record.estimated_path)[:, :2]
+    return np.linalg.norm(t - e, axis=1)
+
+
+@dataclass(frozen=True)
+class Pick:
+    index: int
+    reason: str
+
+
+def pick_episodes(evaluation: outdoor.Evaluation, kind: str, n: int = 3) -> list[Pick]:
+    """Choose episodes that show a behaviour, from an evaluation with records.
+
+    ``kind``: ``"straight"`` (successes whose straight start-goal line is most
+    blind: A cutting across open space), ``"diverged"`` (largest position
+    error), ``"false_arrival"`` (believed at the goal, truly not; else largest
+    final error), ``"success"`` (successes with the most blind straight line).
+    """
+    recs, worlds = evaluation.records, evaluation.worlds
+    if recs is None:
+        raise ValueError("pick_episodes needs an evaluation run with keep_records=True")
+    idx = np.arange(len(recs))
+    blind = np.array([straight_line_blind_fraction(w, 5.0, 2) for w in worlds])
+    if kind in ("straight", "success"):
+        ok = idx[evaluation.outcomes == "success"]
+        order = ok[np.argsort(-blind[ok])]
+        return [Pick(int(i), f"{blind[i]:.0%} of the straight line blind") for i in order[:n]]
+    if kind == "diverged":
+        peak = np.array([pose_errors(r).max() for r in recs])
+        return [Pick(int(i), f"peak error {peak[i]:.1f} m") for i in np.argsort(-peak)[:n]]
+    if kind == "false_arrival":
+        final = np.array([pose_errors(r)[-1] for r in recs])
+        fa = idx[evaluation.outcomes == "false_arrival"]
+        rest = idx[evaluation.outcomes != "false_arrival"]
+        order = np.r_[fa[np.argsort(-final[fa])], rest[np.argsort(-final[rest])]]
+        return [Pick(int(i), f"{evaluation.outcomes[i].replace('_', ' ')}, final error {final[i]:.1f} m")
+                for i in order[:n]]
+    raise ValueError(f"unknown kind {kind!r}")
+
+
+def trajectories_figure(evaluation: outdoor.Evaluation, picks: Sequence[Pick], *, show_estimate=True,
+                        suptitle: str = ""):
+    """Picked episodes of an evaluation over their worlds (Figs 4.9-4.11)."""
+    worlds = [evaluation.worlds[p.index] for p in picks]
+    records = [evaluation.records[p.index] for p in picks]
+    titles = [p.reason for p in picks]
+    return episode_grid(worlds, records, titles, ncols=len(picks), show_estimate=show_estimate,
+                        suptitle=suptitle)
+
+
+def divergence_figure(evaluation: outdoor.Evaluation, diverged: Pick, wrong: Pick):
+    """Fig 4.10: (a) an estimate diverging when no landmark is seen, (b) one
+    that re-converged to a wrong pose; below each, error and landmarks in range."""
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), gridspec_kw={"height_ratios": [2.2, 1]})
+    for col, (pick, tag) in enumerate(((diverged, "(a)"), (wrong, "(b)"))):
+        rec, world = evaluation.records[pick.index], evaluation.worlds[pick.index]
+        draw_episode(axes[0, col], world, rec, outcome=f"{tag} {pick.reason}")
+        err = pose_errors(rec)
+        seen = np.asarray(rec.landmarks_observed)
+        ax = axes[1, col]
+        t = np.arange(len(err))
+        ax.plot(t, err, color="tab:red", lw=1.4, label="position error (m)")
+        ax.fill_between(t, 0, err.max() * 1.05, where=seen < 2, color="0.85", step="mid",
+                        label="fewer than 2 landmarks in range")
+        ax.set_xlabel("step")
+        ax.set_ylabel("error (m)")
+        ax.grid(alpha=0.3)
+        if col == 0:
+            ax.legend(frameon=False, fontsize=8)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=5, frameon=False, fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return fig
