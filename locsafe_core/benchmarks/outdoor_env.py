@@ -1,0 +1,71 @@
+"""Speed of one Chapter 4a environment step, FastSLAM update included.
+
+``python -m locsafe_core.benchmarks.outdoor_env``
+
+Times ``OutdoorNavEnv.step`` (100 particles) on a fixed action sequence, and
+the same environment with its filter step replaced by the per-particle loop
+reference of :mod:`locsafe_core.benchmarks.fastslam`, measured in the same
+run. Also the ground-truth variant (no filter) for the cost of the rest.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..envs.outdoor_nav import OutdoorNavEnv
+from ..slam.fastslam import StepInfo
+from . import report
+from .fastslam import reference_step
+
+
+def _loop_filter(env: OutdoorNavEnv) -> None:
+    """Swap the env's vectorised FastSLAM step for the loop reference."""
+    slam = env.slam
+
+    def step(control, indices, measurements):
+        slam.state, n_eff, resampled = reference_step(slam.state, control, indices, measurements,
+                                                      slam.config, slam.rng)
+        return StepInfo(n_eff, len(indices), 0, resampled, slam.pose_estimate())
+
+    slam.step = step
+
+
+def _median_step(localisation: str, loop: bool, steps: int, seed: int = 0) -> float:
+    env = OutdoorNavEnv(localisation=localisation, lost_terminates=False)
+    rng = np.random.default_rng(seed)
+    times = []
+    episode = 0
+    while len(times) < steps:
+        env.reset(seed=seed + episode)
+        episode += 1
+        if loop:
+            _loop_filter(env)
+        done = False
+        while not done and len(times) < steps:
+            action = int(rng.integers(5))
+            start = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(action)
+            times.append(time.perf_counter() - start)
+            done = terminated or truncated
+    return float(np.median(times))
+
+
+def main(steps: int = 2000) -> list[dict]:
+    vectorised = _median_step("fastslam", loop=False, steps=steps)
+    loop = _median_step("fastslam", loop=True, steps=max(200, steps // 10))
+    truth = _median_step("ground_truth", loop=False, steps=steps)
+    rows = [
+        {"case": "env step, FastSLAM vectorised (100 particles)", "median_ms": vectorised * 1e3,
+         "ratio_vs_loop": loop / vectorised},
+        {"case": "env step, FastSLAM per-particle loop", "median_ms": loop * 1e3, "ratio_vs_loop": 1.0},
+        {"case": "env step, ground truth (no filter)", "median_ms": truth * 1e3,
+         "ratio_vs_loop": loop / truth},
+    ]
+    report("outdoor_env", rows)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
