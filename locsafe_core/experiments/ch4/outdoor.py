@@ -185,6 +185,11 @@ class TrainConfig:
     batch_size: int = 64  # ours
     learning_starts: int = 1_000  # steps of random play before learning (ours)
     hidden: tuple[int, ...] = (512, 512)  # Fig 4.8
+    #: The learner sees Eq 4.1's rewards times this (ours). A constant factor
+    #: leaves the optimal policy unchanged, but keeps Q values near 1, where
+    #: SB3's Huber loss has full gradient; with the raw +600/-300 the TD errors
+    #: sit far in its linear region and learning crawls.
+    reward_scale: float = 1.0
     checkpoint_every: int = 500  # episodes
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
@@ -220,7 +225,12 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
 
     configure_torch()
     seed_everything(cfg.seed)
-    env = Monitor(OutdoorNavEnv(cfg.env))
+    env = OutdoorNavEnv(cfg.env)
+    if cfg.reward_scale != 1.0:
+        from gymnasium.wrappers import TransformReward
+
+        env = TransformReward(env, lambda r: r * cfg.reward_scale)
+    env = Monitor(env)
     eval_config = cfg.env
     seeds = test_seeds(cfg.eval_tasks)
     curve: dict[str, list] = {"episode": [], "success_rate": [], "lost_rate": [], "collision_rate": []}
