@@ -64,7 +64,9 @@ def git_commit() -> dict[str, Any]:
         return out.stdout.strip() if out.returncode == 0 else None
 
     commit = _git("rev-parse", "HEAD")
-    status = _git("status", "--porcelain", "--untracked-files=no")
+    # Untracked files count too: new library code that produced a result but
+    # is not in the commit makes the commit alone unable to reproduce it.
+    status = _git("status", "--porcelain", "--", "locsafe_core", "pyproject.toml", "environment.lock")
     return {"commit": commit, "dirty": None if status is None else bool(status)}
 
 
