@@ -10,10 +10,11 @@ from start to goal often crosses ground where no landmark is within range.
 Layouts (``LAYOUTS``):
 
 - ``yard``: two parallel building walls of landmarks with an open yard
-  between them, closed at one end by a third wall (Fig 4.1); start along one
-  wall, goal along the other, so the straight crossing is blind and the safe
-  route runs round the closed end.
-- ``courtyard``: landmarks along all four sides of a square, empty inside.
+  between them, closed at both ends by lower walls (Fig 4.1); start along one
+  long wall, goal along the other, so the straight crossing is blind and the
+  safe routes run round either end.
+- ``courtyard``: landmarks along the four sides of a square with one or two
+  5 m doorways, empty inside.
 - ``clusters``: a few tight clusters separated by open ground.
 - ``scattered``: sparse landmarks at random, with uneven density.
 
@@ -89,10 +90,9 @@ def _layout_yard(rng, size):
     # a second row behind each wall: the building's depth
     left2 = _wall(rng, (x0 - 2.5, y_lo), (x0 - 2.5, y_hi), spacing * 1.5, 0.4)
     right2 = _wall(rng, (x0 + width + 2.5, y_lo), (x0 + width + 2.5, y_hi), spacing * 1.5, 0.4)
-    # the closed end: a wall joining the two buildings at the top or the bottom
-    end_y = y_hi if rng.random() < 0.5 else y_lo
-    end = _wall(rng, (x0, end_y), (x0 + width, end_y), spacing, 0.25)
-    lm = np.vstack([left, right, left2, right2, end])
+    # the ends: walls joining the two buildings at the top and the bottom
+    ends = [_wall(rng, (x0, y), (x0 + width, y), spacing, 0.25) for y in (y_lo, y_hi)]
+    lm = np.vstack([left, right, left2, right2, *ends])
     sides = {"start": ("x", x0 + 2.6, (y_lo, y_hi)), "goal": ("x", x0 + width - 2.6, (y_lo, y_hi))}
     if rng.random() < 0.5:
         sides = {"start": sides["goal"], "goal": sides["start"]}
@@ -104,8 +104,13 @@ def _layout_courtyard(rng, size):
     c = size / 2
     spacing = rng.uniform(2.4, 3.2)
     corners = [(c - half, c - half), (c + half, c - half), (c + half, c + half), (c - half, c + half)]
-    lm = np.vstack([_wall(rng, corners[i], corners[(i + 1) % 4], spacing, 0.25) for i in range(4)])
-    return lm, None
+    walls = [_wall(rng, corners[i], corners[(i + 1) % 4], spacing, 0.25) for i in range(4)]
+    for side in rng.choice(4, size=int(rng.integers(1, 3)), replace=False):
+        # a doorway: drop the landmarks within 2.5 m of a point along the wall
+        a, b = np.asarray(corners[side]), np.asarray(corners[(side + 1) % 4])
+        door = a + rng.uniform(0.3, 0.7) * (b - a)
+        walls[side] = walls[side][np.linalg.norm(walls[side] - door, axis=1) > 2.5]
+    return np.vstack(walls), None
 
 
 def _layout_clusters(rng, size):

@@ -336,6 +336,9 @@ def rates_table(results: dict[tuple[str, str, str], list[Evaluation]]) -> list[d
 
 
 _BASE = dict(eval_tasks=100)
+#: Bumped whenever the world generator or the task's code changes what an
+#: agent is trained on (the config hash covers only the config's numbers).
+WORLDS_VERSION = 2
 AGENT_A = Experiment(
     "ch4.outdoor.agent_a",
     BudgetTable(
@@ -345,13 +348,13 @@ AGENT_A = Experiment(
                        replay_buffer=100_000),
         paper=TrainConfig("A", episodes=3000, eval_every=250, **_BASE),
     ),
-    train, description="agent A: DQN trained with the ground-truth pose, no r_lost",
+    train, version=WORLDS_VERSION, description="agent A: DQN trained with the ground-truth pose, no r_lost",
 )
 AGENT_C = Experiment(
     "ch4.outdoor.agent_c",
     BudgetTable(**{b.value: dataclasses.replace(AGENT_A.configs[b], agent="C", env=None)
                    for b in AGENT_A.configs}),
-    train, description="agent C: DQN trained on FastSLAM estimates with r_lost",
+    train, version=WORLDS_VERSION, description="agent C: DQN trained on FastSLAM estimates with r_lost",
 )
 #: Seeds per budget (the issue asks for at least 3 at paper).
 SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
