@@ -22,7 +22,6 @@ NOTEBOOK_TIMEOUT_S = 600
 
 #: Registry ids of chapters that have notebooks but are not produced yet.
 PENDING: dict[str, str] = {
-    "ch3.tabular": "issue 3",
     # Chapter 4b (indoor lidar navigation) has no issue yet; 4a is issue 4.
     **{i: "Chapter 4b (indoor), not filed yet" for i in (
         "fig4.3", "fig4.4", "fig4.6", "fig4.13", "fig4.14", "fig4.15", "fig4.16", "fig4.17",
