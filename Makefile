@@ -30,7 +30,7 @@ $(STAMP): environment.lock pyproject.toml
 book: $(STAMP)
 	@start=$$(date +%s); \
 	rm -rf results/generated; \
-	LOCSAFE_BUDGET=paper $(BIN)/sphinx-build -W --keep-going -b html -d book/_build/doctrees book book/_build/html; \
+	LOCSAFE_BUDGET=paper $(BIN)/sphinx-build -E -W --keep-going -b html -d book/_build/doctrees book book/_build/html; \
 	echo "== book built in $$(( $$(date +%s) - start )) s: open book/_build/html/index.html"
 
 test: $(STAMP)

@@ -6,7 +6,8 @@ so the notebooks are read where they live.
 
 Execution is controlled by ``LOCSAFE_NB_EXECUTION``: ``force`` (default;
 every notebook runs on every build, so a library change can never leave a
-stale output) or ``off`` (``make test`` checks the book's structure without
+stale output; ``make book`` also passes ``-E`` so Sphinx re-reads every page
+rather than only the changed ones) or ``off`` (``make test`` checks the book's structure without
 executing twice). A cell error fails the build.
 """
 
@@ -16,6 +17,9 @@ from pathlib import Path
 
 BOOK_DIR = Path(__file__).resolve().parent
 sys.path.insert(0, str(BOOK_DIR.parent))
+# Kernels inherit this: training progress bars are for terminals and Jupyter,
+# not for pages (a text bar becomes hundreds of lines of output).
+os.environ.setdefault("LOCSAFE_PROGRESS", "0")
 
 project = "locsafe"
 author = "the locsafe authors"

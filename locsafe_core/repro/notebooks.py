@@ -100,7 +100,7 @@ def execute_notebook(
     path = Path(path).resolve()
     budget = parse_budget(budget)
     nb = jupytext.read(path)
-    env = {"LOCSAFE_BUDGET": budget.value, NOTEBOOK_ENV: relative(path),
+    env = {"LOCSAFE_BUDGET": budget.value, NOTEBOOK_ENV: relative(path), "LOCSAFE_PROGRESS": "0",
            "MPLBACKEND": "module://matplotlib_inline.backend_inline"} | (extra_env or {})
     client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
                             resources={"metadata": {"path": str(path.parent)}})

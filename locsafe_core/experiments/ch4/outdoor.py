@@ -360,3 +360,22 @@ AGENT_C = Experiment(
 SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
 #: Test tasks per final evaluation (the thesis: 100).
 EVAL_TASKS = BudgetTable(smoke=4, ci=30, paper=100)
+
+
+def train_agents(budget) -> dict[str, list]:
+    """Agents A and C for every seed of ``budget``, trained or loaded.
+
+    When a ``paper`` artifact is missing, ``train_or_load`` falls back to the
+    ``ci`` budget; then only the ``ci`` seeds are trained, not the paper's
+    three, so a book build without committed agents stays short.
+    """
+    from ...repro import train_or_load
+    from ...repro.budgets import parse_budget
+
+    budget = parse_budget(budget)
+    out: dict[str, list] = {}
+    for name, experiment in (("A", AGENT_A), ("C", AGENT_C)):
+        first = train_or_load(experiment, budget, seed=SEEDS[budget][0])
+        seeds = SEEDS[first.budget]
+        out[name] = [first] + [train_or_load(experiment, first.budget, seed=s) for s in seeds[1:]]
+    return out

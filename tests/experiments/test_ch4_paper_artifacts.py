@@ -1,0 +1,50 @@
+"""Re-evaluating a committed paper agent gives the success rate it recorded.
+
+Evaluation is deterministic (seeded tasks, seeded noise, one torch thread),
+so the live number should match exactly; the assertion allows the
+evaluation's own standard error, as the issue asks.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from locsafe_core import paths
+from locsafe_core.experiments.ch4 import outdoor
+from locsafe_core.repro.artifacts import Artifact
+
+PAPER = paths.RESULTS_DIR / "paper"
+ARTIFACTS = sorted(p for name in ("ch4.outdoor.agent_a", "ch4.outdoor.agent_c")
+                   for p in (PAPER / name).glob("*") if (p / "manifest.json").is_file())
+
+
+def test_committed_artifacts_are_current():
+    """Every committed agent matches the config the code would ask for now."""
+    experiments = {"ch4.outdoor.agent_a": outdoor.AGENT_A, "ch4.outdoor.agent_c": outdoor.AGENT_C}
+    for path in ARTIFACTS:
+        prov = json.loads((path / "provenance.json").read_text())
+        exp = experiments[prov["experiment"]]
+        digest = exp.config_hash(exp.config("paper", seed=prov["seed"]))
+        assert path.name == digest[:12], f"{path} is stale: the paper config changed since it was trained"
+
+
+@pytest.mark.parametrize("path", ARTIFACTS, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_reevaluation_reproduces_recorded_success_rate(path):
+    art = Artifact.load(path)
+    agent = art.provenance["config"]["agent"]
+    network = outdoor.load_network(art.state, art.provenance["config"]["hidden"])
+    n_tasks = art.metrics["eval_tasks"]
+    assert art.metrics["test_seed_base"] == outdoor.TEST_SEED_BASE
+    live = outdoor.evaluate(outdoor.greedy(network), outdoor.env_config(agent, "thesis"),
+                            outdoor.test_seeds(n_tasks))
+    recorded = art.metrics["final_success_rate"]
+    assert abs(live.success_rate - recorded) <= live.success_standard_error + 1e-12, \
+        (live.success_rate, recorded)
+
+
+def test_scope_is_explicit():
+    if not ARTIFACTS:
+        pytest.skip("no committed ch4 paper agents yet: train them with "
+                    "`python -m locsafe_core.repro train ch4.outdoor.agent_c --budget paper`")
