@@ -37,9 +37,17 @@ def notebook_outputs(tmp_path_factory):
     return tmp_path_factory.mktemp("notebook-outputs")
 
 
+@pytest.fixture(scope="module")
+def notebook_cache(tmp_path_factory):
+    """One cache shared by all notebooks, as in a book build: a later page
+    loads what an earlier one trained or computed."""
+    return tmp_path_factory.mktemp("notebook-cache")
+
+
 @pytest.mark.parametrize("notebook", list_notebooks(), ids=relative)
-def test_notebook_executes(notebook, notebook_outputs, monkeypatch):
+def test_notebook_executes(notebook, notebook_outputs, notebook_cache, monkeypatch):
     monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(notebook_outputs))
+    monkeypatch.setenv("LOCSAFE_CACHE_DIR", str(notebook_cache))
     run, _ = execute_notebook(notebook, "ci", timeout=NOTEBOOK_TIMEOUT_S)
     NOTEBOOK_TIMES[run.path] = run.seconds
     produced = {i for i, rec in load_records().items() if rec.get("notebook") == run.path}

@@ -18,18 +18,29 @@ short sweeps: TD alpha in {0.1, 0.2, 0.5} (all learn; 0.5 as in Sutton &
 Barto's cliff example), MC alpha in {0.05, 0.1, 0.2, 0.3}, actor step in
 {0.01, 0.03, 0.1}, and for REINFORCE the largest of {5e-6, 1e-5, 2e-5,
 4e-5} for which no run's policy collapsed into a loop.
+
+Two notebooks share these results: the value-based page computes
+:func:`run_value_methods` and shows its panels (:func:`value_figure`); the
+policy-gradient page computes :func:`run_policy_gradients` and saves the whole
+``ch3.tabular`` figure, loading the value-based results from
+:mod:`locsafe_core.repro.memo` instead of training them again. Both are cached
+by budget config, seed and a fingerprint of the code that computes them.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
 from ...plotting import tabular as tabular_plots
 from ...repro.budgets import BudgetTable
+from ...repro.memo import cached
+from ...rl import tabular as rl_tabular
 from ...rl.tabular.cliff import CliffWalk, cliff_walk
 from ...rl.tabular.episodes import rollout
 from ...rl.tabular.montecarlo import mc_control, mc_evaluate
@@ -243,27 +254,97 @@ def variance_study(cfg: TabularConfig, histories: dict[str, RunHistory], seed: i
     return rows
 
 
+def optimal_return() -> float:
+    """V*(s_0) of the cliff walk: minus the length of the shortest route."""
+    mdp = cliff().mdp
+    return float(optimal_q(mdp)[mdp.start > 0].max())
+
+
 @dataclass(frozen=True)
-class TabularResults:
+class ValueResults:
+    """Section 3.1.2: the value-based learners and the MC / TD(0) evaluation."""
+
     config: TabularConfig
     seed: int
-    value: dict[str, RunHistory]
+    histories: dict[str, RunHistory]  # VALUE_METHODS -> training runs
     estimates: ValueEstimates
-    policy_gradient: dict[str, RunHistory]
+    optimal_return: float             # V*(s_0)
+
+
+@dataclass(frozen=True)
+class PolicyGradientResults:
+    """Section 3.1.3: the policy-gradient learners and the estimator variance study."""
+
+    config: TabularConfig
+    seed: int
+    histories: dict[str, RunHistory]  # PG_METHODS -> training runs
     objective: dict[str, np.ndarray]  # method -> (B, K) exact J at snapshot episodes
     variance: list[GradientVariance]
     optimal_return: float             # V*(s_0)
 
 
-def run(cfg: TabularConfig, seed: int = 0) -> TabularResults:
-    """Everything ``ch3.tabular`` shows, at one budget's config."""
-    mdp = cliff().mdp
-    value = train_value_methods(cfg, seed)
+@dataclass(frozen=True)
+class TabularResults:
+    """Everything ``ch3.tabular`` shows: both halves, at one config and seed."""
+
+    values: ValueResults
+    gradients: PolicyGradientResults
+
+    @property
+    def config(self) -> TabularConfig:
+        return self.values.config
+
+    @property
+    def optimal_return(self) -> float:
+        return self.values.optimal_return
+
+
+def compute_value_methods(cfg: TabularConfig, seed: int = 0) -> ValueResults:
+    """Train the value-based learners and evaluate one policy (no cache)."""
+    return ValueResults(cfg, seed, train_value_methods(cfg, seed), estimate_values(cfg, seed),
+                        optimal_return())
+
+
+def compute_policy_gradients(cfg: TabularConfig, seed: int = 0) -> PolicyGradientResults:
+    """Train the policy-gradient learners, score them exactly, study the estimators (no cache)."""
     pg = train_policy_gradient(cfg, seed)
-    return TabularResults(cfg, seed, value, estimate_values(cfg, seed), pg,
-                          {name: exact_objective(h) for name, h in pg.items()},
-                          variance_study(cfg, pg, seed),
-                          float(optimal_q(mdp)[mdp.start > 0].max()))
+    return PolicyGradientResults(cfg, seed, pg, {name: exact_objective(h) for name, h in pg.items()},
+                                 variance_study(cfg, pg, seed), optimal_return())
+
+
+def code_fingerprint() -> str:
+    """SHA-256 of the source the results depend on: this module and ``rl/tabular/*.py``.
+
+    Part of the cache key, so that editing a learner (or a step size above)
+    recomputes instead of showing results of the old code.
+    """
+    files = sorted(Path(rl_tabular.__file__).parent.glob("*.py")) + [Path(__file__)]
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def cache_key(cfg: TabularConfig, seed: int) -> dict:
+    """What a cached result is keyed on: the budget's config, the seed and the code."""
+    return {"config": dataclasses.asdict(cfg), "seed": seed, "code": code_fingerprint()}
+
+
+def run_value_methods(cfg: TabularConfig, seed: int = 0) -> ValueResults:
+    """:func:`compute_value_methods`, computed once per (config, seed, code) and cached."""
+    return cached("ch3.tabular.value_methods", cache_key(cfg, seed),
+                  lambda: compute_value_methods(cfg, seed))
+
+
+def run_policy_gradients(cfg: TabularConfig, seed: int = 0) -> PolicyGradientResults:
+    """:func:`compute_policy_gradients`, computed once per (config, seed, code) and cached."""
+    return cached("ch3.tabular.policy_gradients", cache_key(cfg, seed),
+                  lambda: compute_policy_gradients(cfg, seed))
+
+
+def run(cfg: TabularConfig, seed: int = 0) -> TabularResults:
+    """Everything ``ch3.tabular`` shows, at one budget's config (both halves cached)."""
+    return TabularResults(run_value_methods(cfg, seed), run_policy_gradients(cfg, seed))
 
 
 def method_key(name: str) -> str:
@@ -272,76 +353,102 @@ def method_key(name: str) -> str:
     return "_".join(words.lower().split())
 
 
-def summary(results: TabularResults) -> dict[str, float | None]:
-    """The numbers the page quotes, keyed for ``save_figure(numbers=...)``.
-
-    ``None`` where a number does not exist (no run's greedy policy reached the goal).
-    """
-    cfg = results.config
+def value_summary(values: ValueResults) -> dict[str, float | None]:
+    """The numbers the value-based page quotes (``None``: no run's greedy policy reached the goal)."""
+    cfg = values.config
     tail = max(1, cfg.value_episodes // 5)
-    out: dict[str, float | None] = {"optimal_return": results.optimal_return, "tail_episodes": tail}
-    for name, h in results.value.items():
+    out: dict[str, float | None] = {"optimal_return": values.optimal_return, "tail_episodes": tail}
+    for name, h in values.histories.items():
         key = method_key(name)
         out[f"{key}.return_last_episodes"] = float(h.episode_returns[:, -tail:].mean())
         routes = greedy_routes(h)
         out[f"{key}.greedy_reaches_goal"] = sum(c for _, r, c in routes if r) / cfg.value_runs
         steps = [len(p) - 1 for p, r, c in routes if r for _ in range(c)]
         out[f"{key}.greedy_steps_median"] = float(np.median(steps)) if steps else None
-    est = results.estimates
+    est = values.estimates
     for name, v in (("mc", est.mc), ("td0", est.td0)):
         keep = np.isfinite(v)
         out[f"evaluation.{name}_rmse"] = float(np.sqrt(np.mean((v[keep] - est.exact[keep]) ** 2)))
-    for name, j in results.objective.items():
+    return out
+
+
+def gradient_summary(gradients: PolicyGradientResults) -> dict[str, float | None]:
+    """The numbers the policy-gradient page quotes (``None``: no finite final J)."""
+    out: dict[str, float | None] = {}
+    for name, j in gradients.objective.items():
         finite = j[:, -1][np.isfinite(j[:, -1])]
         out[f"{method_key(name)}.final_J_median"] = float(np.median(finite)) if len(finite) else None
-    for row in results.variance:
+    for row in gradients.variance:
         if row.policy.startswith("uniform"):
             out[f"variance_at_uniform.{method_key(row.estimator)}"] = row.total_variance
     return out
 
 
-def tabular_figure(results: TabularResults) -> plt.Figure:
-    """``ch3.tabular``: value-based control (top row) and policy gradient (bottom row)."""
-    grid = cliff()
-    cfg = results.config
-    fig, axes = plt.subplots(2, 3, figsize=(16, 9.2), gridspec_kw=dict(hspace=0.42, wspace=0.28))
-    colors = dict(zip(VALUE_METHODS, ("C7", "C0", "C2", "C3")))
-    pg_colors = dict(zip(PG_METHODS, ("C3", "C1", "C0")))
+def summary(results: TabularResults) -> dict[str, float | None]:
+    """The numbers of both pages, keyed for ``save_figure("ch3.tabular", numbers=...)``."""
+    return value_summary(results.values) | gradient_summary(results.gradients)
 
-    routes = {name: greedy_routes(h) for name, h in results.value.items() if "Eq 3.12" not in name}
-    tabular_plots.draw_cliff_routes(axes[0, 0], grid, routes, colors)
-    axes[0, 0].set_title("(a) greedy routes after training", loc="left")
+
+_VALUE_COLORS = dict(zip(VALUE_METHODS, ("C7", "C0", "C2", "C3")))
+_PG_COLORS = dict(zip(PG_METHODS, ("C3", "C1", "C0")))
+_ESTIMATOR_COLORS = ("C3", "C1", "C0")
+
+
+def draw_value_panels(axes, values: ValueResults) -> None:
+    """Panels (a)-(c) into three axes: greedy routes, online cost, evaluation of one policy."""
+    grid = cliff()
+    cfg = values.config
+    routes = {name: greedy_routes(h) for name, h in values.histories.items() if "Eq 3.12" not in name}
+    tabular_plots.draw_cliff_routes(axes[0], grid, routes, _VALUE_COLORS)
+    axes[0].set_title("(a) greedy routes after training", loc="left")
 
     episodes = np.arange(1, cfg.value_episodes + 1)
-    curves = {name: -h.episode_returns for name, h in results.value.items()}
-    tabular_plots.cost_curves(axes[0, 1], episodes, curves, colors, smooth=cfg.smooth,
-                              optimum=-results.optimal_return)
-    axes[0, 1].set_xlabel("training episode")
-    axes[0, 1].set_ylabel(r"cost of the episode, $-\sum_t r_{t+1}$ (log)")
-    axes[0, 1].set_title(rf"(b) online cost, $\epsilon$-greedy with $\epsilon$={EPSILON}", loc="left")
+    curves = {name: -h.episode_returns for name, h in values.histories.items()}
+    tabular_plots.cost_curves(axes[1], episodes, curves, _VALUE_COLORS, smooth=cfg.smooth,
+                              optimum=-values.optimal_return)
+    axes[1].set_xlabel("training episode")
+    axes[1].set_ylabel(r"cost of the episode, $-\sum_t r_{t+1}$ (log)")
+    axes[1].set_title(rf"(b) online cost, $\epsilon$-greedy with $\epsilon$={EPSILON}", loc="left")
 
-    est = results.estimates
-    tabular_plots.value_scatter(axes[0, 2], est.exact, {"MC (Eq 3.12)": est.mc,
-                                                        rf"TD(0), $\alpha$={EVAL_TD_ALPHA} (Eq 3.14)": est.td0})
-    axes[0, 2].set_title(rf"(c) $V_\pi$ of $\epsilon$-greedy($Q^*$) from {est.episodes} episodes",
-                         loc="left")
+    est = values.estimates
+    tabular_plots.value_scatter(axes[2], est.exact, {"MC (Eq 3.12)": est.mc,
+                                                     rf"TD(0), $\alpha$={EVAL_TD_ALPHA} (Eq 3.14)": est.td0})
+    axes[2].set_title(rf"(c) $V_\pi$ of $\epsilon$-greedy($Q^*$) from {est.episodes} episodes",
+                      loc="left")
 
-    some = next(iter(results.policy_gradient.values()))
-    costs = {name: -j for name, j in results.objective.items()}
-    tabular_plots.cost_curves(axes[1, 0], some.snapshot_episodes, costs, pg_colors, smooth=1,
-                              optimum=-results.optimal_return)
-    axes[1, 0].set_xlabel("training episode")
-    axes[1, 0].set_ylabel(r"exact cost $-J(\theta) = -V_{\pi_\theta}(s_0)$ (log)")
-    axes[1, 0].set_title("(d) policy gradient from the uniform policy", loc="left")
 
-    tex_rows = [dataclasses.replace(r, estimator=_ESTIMATOR_TEX[r.estimator]) for r in results.variance]
-    tabular_plots.variance_bars(axes[1, 1], tex_rows, list(_ESTIMATOR_TEX.values()), ("C3", "C1", "C0"))
-    axes[1, 1].set_title("(e) variance of one episode's gradient estimate", loc="left")
+def draw_gradient_panels(axes, gradients: PolicyGradientResults) -> None:
+    """Panels (d)-(f) into three axes: exact J curves, estimator variance, estimator means."""
+    some = next(iter(gradients.histories.values()))
+    costs = {name: -j for name, j in gradients.objective.items()}
+    tabular_plots.cost_curves(axes[0], some.snapshot_episodes, costs, _PG_COLORS, smooth=1,
+                              optimum=-gradients.optimal_return)
+    axes[0].set_xlabel("training episode")
+    axes[0].set_ylabel(r"exact cost $-J(\theta) = -V_{\pi_\theta}(s_0)$ (log)")
+    axes[0].set_title("(d) policy gradient from the uniform policy", loc="left")
 
-    last = [r for r in results.variance if r.policy == results.variance[-1].policy]
-    tabular_plots.gradient_scatter(axes[1, 2], last[0].exact_gradient,
+    tex_rows = [dataclasses.replace(r, estimator=_ESTIMATOR_TEX[r.estimator]) for r in gradients.variance]
+    tabular_plots.variance_bars(axes[1], tex_rows, list(_ESTIMATOR_TEX.values()), _ESTIMATOR_COLORS)
+    axes[1].set_title("(e) variance of one episode's gradient estimate", loc="left")
+
+    last = [r for r in gradients.variance if r.policy == gradients.variance[-1].policy]
+    tabular_plots.gradient_scatter(axes[2], last[0].exact_gradient,
                                    {_ESTIMATOR_TEX[r.estimator]: r.mean_gradient for r in last},
-                                   ("C3", "C1", "C0"))
-    axes[1, 2].set_title(f"(f) mean of {last[0].episodes} estimates vs exact gradient (Eq 3.19)\n"
-                         f"at the last policy of (e)", loc="left")
+                                   _ESTIMATOR_COLORS)
+    axes[2].set_title(f"(f) mean of {last[0].episodes} estimates vs exact gradient (Eq 3.19)\n"
+                      f"at the last policy of (e)", loc="left")
+
+
+def value_figure(values: ValueResults) -> plt.Figure:
+    """The value-based row of ``ch3.tabular`` on its own (panels a-c), for Section 3.1.2's page."""
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6), gridspec_kw=dict(wspace=0.28))
+    draw_value_panels(axes, values)
+    return fig
+
+
+def tabular_figure(results: TabularResults) -> plt.Figure:
+    """``ch3.tabular``: value-based control (top row) and policy gradient (bottom row)."""
+    fig, axes = plt.subplots(2, 3, figsize=(16, 9.2), gridspec_kw=dict(hspace=0.42, wspace=0.28))
+    draw_value_panels(axes[0], results.values)
+    draw_gradient_panels(axes[1], results.gradients)
     return fig
