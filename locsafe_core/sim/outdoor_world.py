@@ -236,13 +236,15 @@ def safe_route(world: OutdoorWorld, sensing_range: float = 5.0, min_landmarks: i
 def generate_world(rng: np.random.Generator, layout: str | None = None, *, size: float = 30.0,
                    landmark_radius: float = 1.0, sensing_range: float = 5.0,
                    min_landmarks: int = 2, min_start_goal_distance: float = 10.0,
-                   require_safe_route: bool = True) -> OutdoorWorld:
+                   require_safe_route: bool = True, margin: float = 1.5) -> OutdoorWorld:
     """Draw a random world (``layout=None`` picks one of ``LAYOUTS`` uniformly).
 
     Start and goal each have at least ``min_landmarks`` landmarks within
-    ``sensing_range`` and at least 1.6 obstacle radii of clearance; they are at
-    least ``min_start_goal_distance`` apart; with ``require_safe_route`` a
-    localisation-safe, collision-free route joins them (:func:`safe_path_exists`).
+    ``sensing_range - margin`` (so the robot can turn on the spot, a circle of
+    up to 1 m at 1 m/s, without losing them) and at least 1.6 obstacle radii of
+    clearance; they are at least ``min_start_goal_distance`` apart; with
+    ``require_safe_route`` a localisation-safe, collision-free route joins them
+    (:func:`safe_path_exists`).
     """
     if layout is None:
         layout = LAYOUTS[int(rng.integers(len(LAYOUTS)))]
@@ -252,7 +254,7 @@ def generate_world(rng: np.random.Generator, layout: str | None = None, *, size:
     for _attempt in range(50):
         lm, sides = _BUILDERS[layout](rng, size)
         lm = _thin(lm[np.all((lm > 0.0) & (lm < size), axis=1)], min_gap=1.2)
-        kw = dict(sensing_range=sensing_range, min_landmarks=min_landmarks, clearance=clearance)
+        kw = dict(sensing_range=sensing_range - margin, min_landmarks=min_landmarks, clearance=clearance)
         start = _sample_free_point(rng, lm, size, region=sides and sides["start"], **kw)
         if start is None:
             continue

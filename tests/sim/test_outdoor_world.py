@@ -11,7 +11,7 @@ def test_start_and_goal_are_localisable_and_free(layout):
     for _ in range(20):
         w = generate_world(rng, layout, min_landmarks=2)
         for p in (w.start[:2], w.goal):
-            assert w.landmarks_in_range(p, 5.0) >= 2
+            assert w.landmarks_in_range(p, 5.0 - 1.5) >= 2  # a margin to turn on the spot
             assert not w.collides(p)
             assert np.min(w.distances(p)) >= 1.6
         assert np.linalg.norm(w.goal - w.start[:2]) >= 10.0

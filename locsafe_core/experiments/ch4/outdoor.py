@@ -338,7 +338,7 @@ def rates_table(results: dict[tuple[str, str, str], list[Evaluation]]) -> list[d
 _BASE = dict(eval_tasks=100)
 #: Bumped whenever the world generator or the task's code changes what an
 #: agent is trained on (the config hash covers only the config's numbers).
-WORLDS_VERSION = 2
+WORLDS_VERSION = 3
 AGENT_A = Experiment(
     "ch4.outdoor.agent_a",
     BudgetTable(
