@@ -137,6 +137,13 @@ class Experiment:
     def config_hash(self, config: Any) -> str:
         return provenance.config_hash(self.name, config, self.version)
 
+    def is_stored(self, budget: "Budget | str", **overrides: Any) -> bool:
+        """Whether a (valid-looking) artifact exists for this budget and overrides."""
+        budget = parse_budget(budget)
+        config = self.config(budget, **overrides)
+        path = self.artifact_dir(budget, self.config_hash(config))
+        return (path / "manifest.json").is_file()
+
     def artifact_dir(self, budget: Budget, config_hash: str) -> Path:
         root = paths.paper_dir() if budget is Budget.PAPER else paths.cache_dir() / budget.value
         return root / self.name / config_hash[:12]

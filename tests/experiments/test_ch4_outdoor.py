@@ -88,3 +88,28 @@ def test_training_resumes_from_checkpoint(monkeypatch):
     res = train_or_load(outdoor.AGENT_A, "smoke")
     assert res.provenance["resumed_from_checkpoint"] is True
     assert res.metrics["episodes"] == 4
+
+
+def test_train_agents_uses_stored_paper_seeds_only(monkeypatch):
+    """Paper without stored agents falls back to the ci seeds, each stamped ci;
+    with a stored paper agent only its seed is used."""
+    import dataclasses
+
+    from locsafe_core.repro.budgets import Budget, BudgetTable
+    from locsafe_core.repro.experiment import Experiment
+
+    tiny = {b: outdoor.AGENT_A.configs["smoke"] for b in Budget}
+    a = Experiment("test.agent_a", tiny, outdoor.train)
+    c = Experiment("test.agent_c", {b: dataclasses.replace(cfg, agent="C", env=None)
+                                    for b, cfg in tiny.items()}, outdoor.train)
+    monkeypatch.setattr(outdoor, "AGENT_A", a)
+    monkeypatch.setattr(outdoor, "AGENT_C", c)
+    monkeypatch.setattr(outdoor, "SEEDS", BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2)))
+    with pytest.warns(UserWarning, match="no committed paper artifact"):
+        got = outdoor.train_agents("paper")
+    assert [r.config.seed for r in got["C"]] == [0]
+    assert all(r.budget is Budget.CI and r.requested_budget is Budget.PAPER for r in got["A"] + got["C"])
+    train_or_load(c, "paper", train_paper=True, seed=2)
+    with pytest.warns(UserWarning):
+        got = outdoor.train_agents("paper")
+    assert [(r.config.seed, r.budget) for r in got["C"]] == [(2, Budget.PAPER)]

@@ -363,19 +363,21 @@ EVAL_TASKS = BudgetTable(smoke=4, ci=30, paper=100)
 
 
 def train_agents(budget) -> dict[str, list]:
-    """Agents A and C for every seed of ``budget``, trained or loaded.
+    """Agents A and C for the seeds of ``budget``, trained or loaded.
 
-    When a ``paper`` artifact is missing, ``train_or_load`` falls back to the
-    ``ci`` budget; then only the ``ci`` seeds are trained, not the paper's
-    three, so a book build without committed agents stays short.
+    At ``paper``, the seeds with a committed artifact are loaded; an agent with
+    none falls back (through ``train_or_load``) to the ``ci`` budget and its
+    ``ci`` seeds, so a book build without committed agents stays short and
+    every result says which budget it really ran at.
     """
     from ...repro import train_or_load
-    from ...repro.budgets import parse_budget
+    from ...repro.budgets import Budget, parse_budget
 
     budget = parse_budget(budget)
     out: dict[str, list] = {}
     for name, experiment in (("A", AGENT_A), ("C", AGENT_C)):
-        first = train_or_load(experiment, budget, seed=SEEDS[budget][0])
-        seeds = SEEDS[first.budget]
-        out[name] = [first] + [train_or_load(experiment, first.budget, seed=s) for s in seeds[1:]]
+        seeds = SEEDS[budget]
+        if budget is Budget.PAPER:
+            seeds = [s for s in seeds if experiment.is_stored(budget, seed=s)] or SEEDS[Budget.CI]
+        out[name] = [train_or_load(experiment, budget, seed=s) for s in seeds]
     return out
