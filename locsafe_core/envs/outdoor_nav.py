@@ -35,9 +35,15 @@ Control period: ``dt = 0.25 s`` (0.25 m per step at 1 m/s): short against the
 1 m obstacle radius and the 5 m sensing range, so neither collisions nor
 landmark sightings are skipped between steps.
 
-Why ``min_landmarks = 2``: with range *and* bearing, two mapped landmarks fix
-position and heading; one landmark leaves the robot free to rotate about it,
-and none leaves only odometry. The threshold is a config field.
+Why ``min_landmarks = 1`` (lost when no landmark is in range): that is the
+moment the mechanism of thesis Section 4.2.2 sets in. With nothing observed,
+the second factor of Eq 3.31 is never computed, the particle weights stop
+changing, resampling cannot correct anything and the estimate runs on
+odometry alone. With one range-bearing landmark the weights still update (the
+pose is constrained up to a rotation about it). A stricter threshold of 2
+(two landmarks fix position and heading) is one config field away; our agent
+C did no better with it (success 0.11 after 3000 episodes, against 0.12 with
+1, peak 0.25; both far below the thesis's 0.8).
 """
 
 from __future__ import annotations
@@ -68,7 +74,7 @@ class OutdoorNavConfig:
     sensing_range: float = 5.0  # m, full 360 degrees
     n_sectors: int = 36  # 10 degrees each
     n_particles: int = 100
-    min_landmarks: int = 2  # fewer observed -> localisation failure
+    min_landmarks: int = 1  # fewer observed -> localisation failure (see docstring)
     goal_radius: float = 1.0  # d_gmin, m
     r_lost: float = -300.0
     r_collision: float = -300.0

@@ -29,7 +29,7 @@ def _polyline(points: np.ndarray, step: float = 0.25) -> tuple[np.ndarray, np.nd
     return np.stack([np.interp(t, s, points[:, 0]), np.interp(t, s, points[:, 1])], axis=1), t
 
 
-def yard_figure(seed: int = 3, sensing_range: float = 5.0, min_landmarks: int = 2):
+def yard_figure(seed: int = 3, sensing_range: float = 5.0, min_landmarks: int = 1):
     """Fig 4.1 from a generated yard world: the straight path and the safe
     detour, and the number of landmarks in range along each.
 
@@ -56,7 +56,8 @@ def yard_figure(seed: int = 3, sensing_range: float = 5.0, min_landmarks: int = 
         n = world.landmarks_in_range(p, sensing_range)
         fractions.append(float(np.mean(n < min_landmarks)))
         ax2.plot(s, n, style, lw=1.6, label=f"{label} ({s[-1]:.0f} m)")
-    ax2.axhline(min_landmarks, color="tab:red", lw=1, ls=":", label=f"threshold ({min_landmarks})")
+    ax2.axhline(min_landmarks - 0.5, color="tab:red", lw=1, ls=":",
+                label=f"below this: lost (fewer than {min_landmarks})")
     ax2.set_xlabel("distance travelled (m)")
     ax2.set_ylabel(f"landmarks within {sensing_range:g} m")
     ax2.set_title("(b) what the sensor sees along each path")
@@ -233,7 +234,8 @@ def pick_episodes(evaluation: outdoor.Evaluation, kind: str, n: int = 3) -> list
     if recs is None:
         raise ValueError("pick_episodes needs an evaluation run with keep_records=True")
     idx = np.arange(len(recs))
-    blind = np.array([straight_line_blind_fraction(w, 5.0, 2) for w in worlds])
+    c = OutdoorNavConfig()
+    blind = np.array([straight_line_blind_fraction(w, c.sensing_range, c.min_landmarks) for w in worlds])
     if kind in ("straight", "success"):
         ok = idx[evaluation.outcomes == "success"]
         order = ok[np.argsort(-blind[ok])]
@@ -261,7 +263,8 @@ def trajectories_figure(evaluation: outdoor.Evaluation, picks: Sequence[Pick], *
                         suptitle=suptitle)
 
 
-def divergence_figure(evaluation: outdoor.Evaluation, diverged: Pick, wrong: Pick):
+def divergence_figure(evaluation: outdoor.Evaluation, diverged: Pick, wrong: Pick,
+                      min_landmarks: int = OutdoorNavConfig().min_landmarks):
     """Fig 4.10: (a) an estimate diverging when no landmark is seen, (b) one
     that re-converged to a wrong pose; below each, error and landmarks in range."""
     fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), gridspec_kw={"height_ratios": [2.2, 1]})
@@ -273,8 +276,9 @@ def divergence_figure(evaluation: outdoor.Evaluation, diverged: Pick, wrong: Pic
         ax = axes[1, col]
         t = np.arange(len(err))
         ax.plot(t, err, color="tab:red", lw=1.4, label="position error (m)")
-        ax.fill_between(t, 0, err.max() * 1.05, where=seen < 2, color="0.85", step="mid",
-                        label="fewer than 2 landmarks in range")
+        ax.fill_between(t, 0, err.max() * 1.05, where=seen < min_landmarks, color="0.85", step="mid",
+                        label="no landmark in range" if min_landmarks == 1
+                        else f"fewer than {min_landmarks} landmarks in range")
         ax.set_xlabel("step")
         ax.set_ylabel("error (m)")
         ax.grid(alpha=0.3)
