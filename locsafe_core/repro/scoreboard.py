@@ -108,14 +108,16 @@ def to_markdown(rows: list[ScoreRow], *, link_notebooks: bool = True) -> str:
     """Markdown for the book's scoreboard page: one section per chapter.
 
     With ``link_notebooks`` the notebook column links to the notebook's page
-    (repository-relative paths, which are also the book's document paths).
+    through Sphinx's ``doc`` role (repository-relative paths are also the
+    book's document names; a plain Markdown link would be resolved through
+    the ``book/chapters`` symlink to a path outside the book).
     """
     def notebook_cell(r: ScoreRow) -> str:
         if not r.notebook:
             return "-"
         parts = [p.strip() for p in r.notebook.split(",")]
         if link_notebooks:
-            return ", ".join(f"[{p.rsplit('/', 1)[-1][:-3]}]({p})" for p in parts)
+            return ", ".join(f"{{doc}}`{p.rsplit('/', 1)[-1][:-3]} </{p[:-3]}>`" for p in parts)
         return ", ".join(f"`{p}`" for p in parts)
 
     s = summary(rows)
