@@ -41,9 +41,7 @@ the second factor of Eq 3.31 is never computed, the particle weights stop
 changing, resampling cannot correct anything and the estimate runs on
 odometry alone. With one range-bearing landmark the weights still update (the
 pose is constrained up to a rotation about it). A stricter threshold of 2
-(two landmarks fix position and heading) is one config field away; our agent
-C did no better with it (success 0.11 after 3000 episodes, against 0.12 with
-1, peak 0.25; both far below the thesis's 0.8).
+(two landmarks fix position and heading) is one config field away.
 """
 
 from __future__ import annotations
