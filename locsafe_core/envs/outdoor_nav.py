@@ -14,9 +14,21 @@ Reward (thesis Eq 4.1), checked in this order:
     r_goal       if the estimated goal distance is below d_gmin
     f (d_{t-1} - d_t) otherwise (d from the estimated pose).
 
-The episode ends at the goal when the robot *believes* it is there; it is a
-**success only if the true position is within d_gmin too**, otherwise a
-*false arrival*: the failure Fig 4.10 shows. Outcomes are reported in
+The episode ends at the goal when the robot *believes* it is there
+(estimated position within d_gmin); it is a **success only if the true
+position is within ``success_radius``** of the goal too, otherwise a *false
+arrival*: the failure Fig 4.10 shows.
+
+Why ``success_radius = 2 d_gmin`` and not d_gmin itself: the episode ends
+at the first step the *estimate* crosses the circle of radius d_gmin, so at
+that moment the true position lies on that circle displaced by the
+estimation error. With a checking radius of d_gmin, a true position just
+outside it is as likely as one just inside *however small the error is*, and
+about half of all honest arrivals would be scored false (measured: an
+oracle route-follower on FastSLAM scores 40 % of its arrivals false at
+d_gmin, 1 % at 2 d_gmin). Twice d_gmin keeps a sub-metre estimation error a
+success and a gross one (the re-convergence to a wrong pose of Fig 4.10b) a
+false arrival. ``success_radius = goal_radius`` gives the strict reading. Outcomes are reported in
 ``info["outcome"]``: ``success``, ``false_arrival``, ``collision``, ``lost``,
 ``timeout``; ``info["ever_lost"]`` says whether the observed-landmark count
 ever dropped below the threshold.
@@ -73,7 +85,8 @@ class OutdoorNavConfig:
     n_sectors: int = 36  # 10 degrees each
     n_particles: int = 100
     min_landmarks: int = 1  # fewer observed -> localisation failure (see docstring)
-    goal_radius: float = 1.0  # d_gmin, m
+    goal_radius: float = 1.0  # d_gmin, m: believed arrival ends the episode
+    success_radius: float = 2.0  # m: true distance that makes an arrival a success (docstring)
     r_lost: float = -300.0
     r_collision: float = -300.0
     r_goal: float = 600.0
@@ -92,6 +105,9 @@ class OutdoorNavConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (np.isfinite(self.success_radius) and self.success_radius >= self.goal_radius):
+            raise ValueError(f"success_radius must be a number >= goal_radius ({self.goal_radius!r}), "
+                             f"got {self.success_radius!r}")
         if self.n_sectors < 1 or self.max_steps < 1 or self.n_particles < 1:
             raise ValueError("n_sectors, max_steps and n_particles must be positive")
         if self.min_landmarks < 0:
@@ -264,7 +280,7 @@ class OutdoorNavEnv(gym.Env):
         elif self.world.collides(self.true_pose[:2]):
             reward, outcome = c.r_collision, "collision"
         elif self._distance < c.goal_radius:
-            truly_there = np.linalg.norm(self.world.goal - self.true_pose[:2]) < c.goal_radius
+            truly_there = np.linalg.norm(self.world.goal - self.true_pose[:2]) < c.success_radius
             reward, outcome = c.r_goal, "success" if truly_there else "false_arrival"
         else:
             reward = c.distance_factor * (previous - self._distance)

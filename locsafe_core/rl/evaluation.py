@@ -8,7 +8,8 @@ is random, so a deterministic policy gets the same returns every time.
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -17,30 +18,61 @@ import numpy as np
 BatchPolicy = Callable[[np.ndarray], np.ndarray]
 
 
+@dataclass
+class Episodes:
+    """One finished episode per environment: undiscounted returns, lengths
+    (steps) and the ``info`` of each episode's last step."""
+
+    returns: np.ndarray
+    lengths: np.ndarray
+    final_infos: list[dict[str, Any]]
+
+
+def run_episodes(policy: BatchPolicy | Callable[[list[gym.Env]], np.ndarray], envs: Sequence[gym.Env],
+                 seeds: Sequence[int], *, sees_envs: bool = False) -> Episodes:
+    """Run one episode in each of ``envs`` (reset with the matching seed), all in lockstep.
+
+    ``policy`` maps the ``(n_alive, obs_dim)`` batch of observations to
+    ``n_alive`` actions; with ``sees_envs`` it is handed the list of live
+    environments instead (a privileged reference that reads the simulator).
+    Episodes end at termination or truncation. The environments are left as
+    their episodes ended (so callers can read their records).
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("run_episodes needs at least one seed")
+    if len(envs) != len(seeds):
+        raise ValueError(f"got {len(envs)} environments for {len(seeds)} seeds")
+    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds)]).astype(np.float32)
+    n = len(seeds)
+    returns, lengths = np.zeros(n), np.zeros(n, dtype=int)
+    final_infos: list[dict[str, Any]] = [{} for _ in range(n)]
+    alive = np.ones(n, dtype=bool)
+    while alive.any():
+        idx = np.flatnonzero(alive)
+        actions = np.asarray(policy([envs[i] for i in idx]) if sees_envs else policy(obs[idx]))
+        if actions.shape[0] != len(idx):
+            raise ValueError(f"policy returned {actions.shape[0]} actions for {len(idx)} episodes")
+        for i, action in zip(idx, actions):
+            obs[i], reward, terminated, truncated, info = envs[i].step(action.item())
+            returns[i] += float(reward)
+            lengths[i] += 1
+            if terminated or truncated:
+                alive[i] = False
+                final_infos[i] = info
+    return Episodes(returns, lengths, final_infos)
+
+
 def evaluate_policy(policy: BatchPolicy, env_id: str, seeds: Sequence[int]) -> np.ndarray:
     """Return of one episode per seed in ``seeds``: ``(len(seeds),)`` float64.
 
     ``policy`` maps a batch of observations to a batch of actions; episodes
     end at termination or the environment's time limit.
     """
-    seeds = [int(s) for s in seeds]
-    if not seeds:
+    if len(seeds) == 0:
         raise ValueError("evaluate_policy needs at least one seed")
     envs = [gym.make(env_id) for _ in seeds]
-    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds)]).astype(np.float32)
-    returns = np.zeros(len(seeds))
-    alive = np.ones(len(seeds), dtype=bool)
-    while alive.any():
-        idx = np.flatnonzero(alive)
-        actions = np.asarray(policy(obs[idx]))
-        if actions.shape[0] != len(idx):
-            raise ValueError(f"policy returned {actions.shape[0]} actions for {len(idx)} observations")
-        for i, action in zip(idx, actions):
-            next_obs, reward, terminated, truncated, _ = envs[i].step(action.item())
-            returns[i] += float(reward)
-            obs[i] = next_obs
-            if terminated or truncated:
-                alive[i] = False
+    returns = run_episodes(policy, envs, seeds).returns
     for env in envs:
         env.close()
     return returns

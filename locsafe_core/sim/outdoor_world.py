@@ -197,7 +197,7 @@ def safe_path_exists(world: OutdoorWorld, sensing_range: float = 5.0, min_landma
 
 
 def safe_route(world: OutdoorWorld, sensing_range: float = 5.0, min_landmarks: int = 2,
-               resolution: float = 0.5) -> np.ndarray | None:
+               resolution: float = 0.5, clearance: float = 1.3) -> np.ndarray | None:
     """Shortest route ``(K, 2)`` over safe cells (8-connected), or None.
 
     Used to draw the detour of Fig 4.1 and to check feasibility, not by any
@@ -206,7 +206,7 @@ def safe_route(world: OutdoorWorld, sensing_range: float = 5.0, min_landmarks: i
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    grid, mask = safe_cells(world, sensing_range, min_landmarks, resolution)
+    grid, mask = safe_cells(world, sensing_range, min_landmarks, resolution, clearance)
     h, w = mask.shape
     index = -np.ones(mask.shape, dtype=int)
     index[mask] = np.arange(mask.sum())

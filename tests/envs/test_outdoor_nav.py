@@ -113,6 +113,25 @@ def test_goal_success_and_false_arrival():
     assert not info["is_success"] and info["true_goal_distance"] > 1.0
 
 
+def test_success_radius_separates_small_errors_from_gross_ones():
+    # Believed arrival with the true position 1.5 m from the goal: inside the
+    # default success radius (2 m), outside the strict one (d_gmin = 1 m).
+    lms = [[0.0, 3.0], [0.0, -3.0], [2.0, 3.0], [2.0, -3.0]]
+    world = _world(lms, start=[0.0, 0.0, 0.0], goal=[1.75, 0.0])
+    outcomes = {}
+    for radius in (2.0, 1.0):
+        env = OutdoorNavEnv(success_radius=radius, **NOISELESS)
+        env.reset(seed=0, options={"world": world})
+        env.slam.state.poses[:, 0] += 0.75  # every particle believes it is 0.75 m further on
+        _, reward, terminated, _, info = env.step(2)
+        assert terminated and reward == 600.0
+        assert 1.0 < info["true_goal_distance"] < 2.0
+        outcomes[radius] = info["outcome"]
+    assert outcomes == {2.0: "success", 1.0: "false_arrival"}
+    with pytest.raises(ValueError, match="success_radius"):
+        OutdoorNavConfig(goal_radius=1.0, success_radius=0.5)
+
+
 def test_timeout_truncates():
     world = _world([[0.0, 2.0], [0.0, -2.0]], start=[0.0, 0.0, 0.0], goal=[0.0, 15.0])
     env = OutdoorNavEnv(max_steps=3, lost_terminates=False, localisation="ground_truth", **NOISELESS)

@@ -56,6 +56,15 @@ def test_evaluation_is_deterministic_and_counts_outcomes():
         == pytest.approx(1.0)
 
 
+def test_route_oracle_reaches_every_goal_on_ground_truth():
+    # With the true pose the map-knowing route follower must succeed on every
+    # task: each world has a safe route (feasibility) and the follower tracks it.
+    from locsafe_core.experiments.ch4.route_oracle import RouteFollower
+
+    result = outdoor.evaluate(RouteFollower(), outdoor.env_config("A"), outdoor.test_seeds(8))
+    assert result.success_rate == 1.0 and not result.ever_lost.any()
+
+
 def test_smoke_training_trains_loads_and_targets_copy():
     res = train_or_load(outdoor.AGENT_C, "smoke")
     assert not res.loaded and res.metrics["episodes"] == 4

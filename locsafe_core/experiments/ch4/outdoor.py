@@ -39,7 +39,9 @@ from ...repro import atomic
 from ...repro.artifacts import Artifact
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
+from ...rl.evaluation import run_episodes
 from ...runtime import configure_torch, seed_everything
+from .route_oracle import PrivilegedPolicy
 
 #: Held-out evaluation tasks are env seeds from here on (training worlds come
 #: from the training env's own random stream, never from these seeds).
@@ -134,32 +136,20 @@ def test_seeds(n: int) -> np.ndarray:
     return TEST_SEED_BASE + np.arange(n)
 
 
-def evaluate(policy: Callable[[np.ndarray], np.ndarray], config: OutdoorNavConfig,
+def evaluate(policy: Callable[[np.ndarray], np.ndarray] | PrivilegedPolicy, config: OutdoorNavConfig,
              seeds: Sequence[int], *, keep_records: bool = False) -> Evaluation:
-    """Run one episode per seed, all in lockstep; the policy sees a batch per step."""
+    """Run one episode per seed, all in lockstep; the policy sees a batch per
+    step (a :class:`~.route_oracle.PrivilegedPolicy` gets the live
+    environments instead of their observations)."""
     seeds = np.asarray(seeds, dtype=int)
     if seeds.size == 0:
         raise ValueError("evaluate needs at least one seed")
     envs = [OutdoorNavEnv(config) for _ in seeds]
-    obs = np.stack([env.reset(seed=int(s))[0] for env, s in zip(envs, seeds)])
-    n = len(seeds)
-    outcomes = np.empty(n, dtype=object)
-    ever_lost = np.zeros(n, dtype=bool)
-    lengths = np.zeros(n, dtype=int)
-    returns = np.zeros(n)
-    alive = np.ones(n, dtype=bool)
-    while alive.any():
-        idx = np.flatnonzero(alive)
-        actions = policy(obs[idx])
-        for i, a in zip(idx, actions):
-            obs[i], reward, terminated, truncated, info = envs[i].step(int(a))
-            returns[i] += reward
-            lengths[i] += 1
-            if terminated or truncated:
-                alive[i] = False
-                outcomes[i] = info["outcome"]
-                ever_lost[i] = info["ever_lost"]
-    return Evaluation(seeds, outcomes.astype(str), ever_lost, lengths, returns,
+    privileged = isinstance(policy, PrivilegedPolicy)
+    run = run_episodes(policy.act if privileged else policy, envs, seeds, sees_envs=privileged)
+    return Evaluation(seeds, np.array([i["outcome"] for i in run.final_infos], dtype=str),
+                      np.array([i["ever_lost"] for i in run.final_infos], dtype=bool),
+                      run.lengths, run.returns,
                       [e.record for e in envs] if keep_records else None,
                       [e.world for e in envs] if keep_records else None)
 
@@ -183,6 +173,11 @@ class TrainConfig:
     replay_buffer: int = 1_000_000  # Table 4.1
     target_update_episodes: int = 10  # Table 4.1
     batch_size: int = 64  # ours
+    #: n-step returns (ours; Eq 4.3 is the 1-step case): the target sums the
+    #: next ``n_steps`` rewards before bootstrapping, so a penalty reaches the
+    #: decisions that led to it n times faster.
+    n_steps: int = 1
+    gradient_steps: int = 1  # gradient steps per environment step (ours)
     learning_starts: int = 1_000  # steps of random play before learning (ours)
     hidden: tuple[int, ...] = (512, 512)  # Fig 4.8
     #: The learner sees Eq 4.1's rewards times this (ours). A constant factor
@@ -207,7 +202,7 @@ def make_model(cfg: TrainConfig, env):
     return DQN(
         "MlpPolicy", env, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
         buffer_size=cfg.replay_buffer, learning_starts=cfg.learning_starts,
-        batch_size=cfg.batch_size, train_freq=1, gradient_steps=1,
+        batch_size=cfg.batch_size, train_freq=1, gradient_steps=cfg.gradient_steps, n_steps=cfg.n_steps,
         exploration_initial_eps=1.0, exploration_final_eps=cfg.epsilon_min,
         policy_kwargs=dict(net_arch=list(cfg.hidden)), seed=cfg.seed, verbose=0, device="cpu",
     )
@@ -308,17 +303,27 @@ SETTINGS = (
 
 
 def compare_agents(a_networks: Sequence[nn.Module], c_networks: Sequence[nn.Module], n_tasks: int,
-                   *, keep_records: bool = True) -> dict[tuple[str, str, str], list[Evaluation]]:
+                   *, keep_records: bool = True, oracle: bool = True,
+                   **env_overrides) -> dict[tuple[str, str, str], list[Evaluation]]:
     """Every setting of :data:`SETTINGS` on the same ``n_tasks`` test tasks,
-    one evaluation per trained seed (records kept for the first seed)."""
+    one evaluation per trained seed (records kept for the first seed); with
+    ``oracle``, the map-knowing :class:`~.route_oracle.RouteFollower` on
+    FastSLAM under both protocols as a yardstick. ``env_overrides`` change the
+    task for every setting (e.g. ``success_radius`` for the strict rule)."""
+    from .route_oracle import RouteFollower
+
     seeds = test_seeds(n_tasks)
     out: dict[tuple[str, str, str], list[Evaluation]] = {}
     for agent, runs_on, protocol in SETTINGS:
         networks = c_networks if agent == "C" else a_networks
-        config = env_config(agent, protocol)
+        config = env_config(agent, protocol, **env_overrides)
         out[(agent, runs_on, protocol)] = [
             evaluate(greedy(net), config, seeds, keep_records=keep_records and i == 0)
             for i, net in enumerate(networks)]
+    if oracle:
+        for protocol in PROTOCOLS:
+            out[("oracle", "FastSLAM", protocol)] = [
+                evaluate(RouteFollower(), env_config("C", protocol, **env_overrides), seeds)]
     return out
 
 

@@ -173,6 +173,9 @@ def table_4_1_rows(cfg: outdoor.TrainConfig) -> list[dict]:
         {"parameter": "epsilon floor", "value": cfg.epsilon_min, "source": "ours"},
         {"parameter": "minibatch size", "value": cfg.batch_size, "source": "ours"},
         {"parameter": "learning starts (steps)", "value": cfg.learning_starts, "source": "ours"},
+        {"parameter": "n-step return", "value": cfg.n_steps, "source": "ours (Eq 4.3: 1)"},
+        {"parameter": "gradient steps per env step", "value": cfg.gradient_steps, "source": "ours"},
+        {"parameter": "reward scale seen by the learner", "value": cfg.reward_scale, "source": "ours"},
         {"parameter": "training episodes", "value": cfg.episodes, "source": "ours (thesis: 3000+)"},
     ]
 
