@@ -7,8 +7,10 @@ so the notebooks are read where they live.
 Execution is controlled by ``LOCSAFE_NB_EXECUTION``: ``force`` (default;
 every notebook runs on every build, so a library change can never leave a
 stale output; ``make book`` also passes ``-E`` so Sphinx re-reads every page
-rather than only the changed ones) or ``off`` (``make test`` checks the book's structure without
-executing twice). A cell error fails the build.
+rather than only the changed ones), ``off`` (``make test`` checks the book's structure without
+executing twice) or ``scoreboard`` (only the scoreboard page runs, from the
+records already written: ``make test`` renders it through Sphinx this way). A
+cell error fails the build.
 """
 
 import os
@@ -34,13 +36,16 @@ source_suffix = {".md": "myst-nb", ".ipynb": "myst-nb"}
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
 
-nb_execution_mode = os.environ.get("LOCSAFE_NB_EXECUTION", "force")
+_EXECUTION = os.environ.get("LOCSAFE_NB_EXECUTION", "force")
+if _EXECUTION not in ("force", "off", "scoreboard"):
+    raise ValueError(f"LOCSAFE_NB_EXECUTION must be force, off or scoreboard, got {_EXECUTION!r}")
+nb_execution_mode = "off" if _EXECUTION == "off" else "force"
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_execution_timeout = int(os.environ.get("LOCSAFE_NB_TIMEOUT", "1800"))
 nb_merge_streams = True
 nb_render_markdown_format = "myst"
-nb_execution_excludepatterns = []
+nb_execution_excludepatterns = ["chapters/*/*"] if _EXECUTION == "scoreboard" else []
 
 html_theme = "sphinx_book_theme"
 html_theme_options = {

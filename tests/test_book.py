@@ -17,10 +17,8 @@ from locsafe_core.repro.notebooks import list_notebooks
 BOOK = REPO_ROOT / "book"
 
 
-@pytest.fixture(scope="module")
-def built_book(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("book")
-    env = os.environ | {"LOCSAFE_NB_EXECUTION": "off"}
+def _build(out: Path, **env_vars: str) -> Path:
+    env = os.environ | env_vars
     proc = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", "-q",
          "-d", str(out / "doctrees"), str(BOOK), str(out / "html")],
@@ -28,6 +26,35 @@ def built_book(tmp_path_factory) -> Path:
     )
     assert proc.returncode == 0, f"sphinx-build failed:\n{proc.stdout}\n{proc.stderr}"
     return out / "html"
+
+
+@pytest.fixture(scope="module")
+def built_book(tmp_path_factory) -> Path:
+    return _build(tmp_path_factory.mktemp("book"), LOCSAFE_NB_EXECUTION="off")
+
+
+def test_executed_scoreboard_renders_with_links(tmp_path, monkeypatch):
+    # The scoreboard's Markdown (links to the producing pages, numbers) goes
+    # through Sphinx with warnings as errors, from a record written here.
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from locsafe_core.repro import save_figure
+
+    records = tmp_path / "generated"
+    monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(records))
+    fig, ax = plt.subplots()
+    ax.plot([0, 1])
+    save_figure("fig4.12", fig, budget="smoke", numbers={"success_rate_after_3000_episodes": 0.5})
+    html = _build(tmp_path / "book", LOCSAFE_NB_EXECUTION="scoreboard",
+                  LOCSAFE_OUTPUT_DIR=str(records)) / "scoreboard.html"
+    table = html.read_text().split("Reproduction scoreboard", 2)[-1]
+    row = table[table.index("fig4.12"):]
+    row = row[:row.index("</tr>")]
+    assert "smoke" in row and 'href="chapters/ch4_ugv/03_outdoor_agents.html"' in row
+    assert "0.5" in table
 
 
 def test_landing_page_scoreboard_and_every_notebook_are_pages(built_book):
