@@ -172,11 +172,12 @@ class TrainConfig:
     epsilon_min: float = 0.01  # ours: the thesis gives none
     replay_buffer: int = 1_000_000  # Table 4.1
     target_update_episodes: int = 10  # Table 4.1
-    batch_size: int = 64  # ours
+    batch_size: int = 128  # ours
     #: n-step returns (ours; Eq 4.3 is the 1-step case): the target sums the
     #: next ``n_steps`` rewards before bootstrapping, so a penalty reaches the
-    #: decisions that led to it n times faster.
-    n_steps: int = 1
+    #: decisions that led to it n times faster. Measured at 750 episodes
+    #: (seed 0): 1-step 0.25 success, 5-step 0.36-0.57 (issue 4 notes).
+    n_steps: int = 5
     gradient_steps: int = 1  # gradient steps per environment step (ours)
     learning_starts: int = 1_000  # steps of random play before learning (ours)
     hidden: tuple[int, ...] = (512, 512)  # Fig 4.8
@@ -204,7 +205,9 @@ def make_model(cfg: TrainConfig, env):
         buffer_size=cfg.replay_buffer, learning_starts=cfg.learning_starts,
         batch_size=cfg.batch_size, train_freq=1, gradient_steps=cfg.gradient_steps, n_steps=cfg.n_steps,
         exploration_initial_eps=1.0, exploration_final_eps=cfg.epsilon_min,
-        policy_kwargs=dict(net_arch=list(cfg.hidden)), seed=cfg.seed, verbose=0, device="cpu",
+        # fused Adam: the same update, five times faster on a CPU than the per-tensor loop
+        policy_kwargs=dict(net_arch=list(cfg.hidden), optimizer_kwargs=dict(fused=True)),
+        seed=cfg.seed, verbose=0, device="cpu",
     )
 
 
@@ -350,7 +353,7 @@ AGENT_A = Experiment(
         smoke=TrainConfig("A", episodes=4, eval_every=2, eval_tasks=3, learning_starts=50,
                           replay_buffer=5_000, checkpoint_every=2),
         ci=TrainConfig("A", episodes=300, eval_every=100, eval_tasks=20, epsilon_decay=0.99,
-                       replay_buffer=100_000),
+                       replay_buffer=100_000, batch_size=64),
         paper=TrainConfig("A", episodes=3000, eval_every=250, **_BASE),
     ),
     train, version=WORLDS_VERSION, description="agent A: DQN trained with the ground-truth pose, no r_lost",
