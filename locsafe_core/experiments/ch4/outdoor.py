@@ -12,7 +12,9 @@ Table 4.1, with :class:`~locsafe_core.rl.episode_schedule.EpisodeSchedule`
 supplying the per-episode epsilon decay and target copy that SB3 lacks. We
 use SB3 rather than the Chapter 3 DQN for speed and because Chapter 3 shows
 the two agree on CartPole; the loss is SB3's (Huber, Eq 3.24 with a robust
-penalty), which we state rather than hide.
+penalty), which we state rather than hide. Our one change to Algorithm 1 is
+a 5-step target instead of Eq 4.3's 1-step one (``TrainConfig.n_steps``):
+it carries ``r_lost`` back to the turn that caused it much faster.
 
 Evaluation always runs live: all test tasks in lockstep, one batched forward
 pass of the Q network per step. Two protocols:
