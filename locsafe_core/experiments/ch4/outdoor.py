@@ -177,16 +177,19 @@ class TrainConfig:
     batch_size: int = 128  # ours
     #: n-step returns (ours; Eq 4.3 is the 1-step case): the target sums the
     #: next ``n_steps`` rewards before bootstrapping, so a penalty reaches the
-    #: decisions that led to it n times faster. Measured at 750 episodes
-    #: (seed 0): 1-step 0.25 success, 5-step 0.36-0.57 (issue 4 notes).
+    #: decisions that led to it n times faster. Measured (seed 0): 1-step
+    #: targets plateaued near 0.25 success; 5-step ones reached 0.4-0.57 by
+    #: 1000 episodes (issue 4 notes).
     n_steps: int = 5
     gradient_steps: int = 1  # gradient steps per environment step (ours)
     learning_starts: int = 1_000  # steps of random play before learning (ours)
     hidden: tuple[int, ...] = (512, 512)  # Fig 4.8
     #: The learner sees Eq 4.1's rewards times this (ours). A constant factor
-    #: leaves the optimal policy unchanged, but keeps Q values near 1, where
-    #: SB3's Huber loss has full gradient; with the raw +600/-300 the TD errors
-    #: sit far in its linear region and learning crawls.
+    #: leaves the optimal policy unchanged and would keep the TD errors inside
+    #: the quadratic part of SB3's Huber loss; measured, 0.01 learned *worse*
+    #: than the raw +600/-300 (0.11 vs 0.57 success at 750 episodes, seed 0,
+    #: 5-step targets, two minibatches of 128 per step), so the default
+    #: leaves the rewards as the thesis has them.
     reward_scale: float = 1.0
     checkpoint_every: int = 500  # episodes
     #: The training task, filled in from ``agent``; part of the config hash, so a
