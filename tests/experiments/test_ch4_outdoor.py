@@ -122,3 +122,11 @@ def test_train_agents_uses_stored_paper_seeds_only(monkeypatch):
     with pytest.warns(UserWarning):
         got = outdoor.train_agents("paper")
     assert [(r.config.seed, r.budget) for r in got["C"]] == [(2, Budget.PAPER)]
+
+
+def test_dqn_update_benchmark_runs(monkeypatch, tmp_path):
+    from locsafe_core.benchmarks import dqn_update
+
+    monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path))
+    rows = dqn_update.main(updates=3, fill=300)
+    assert [r["ratio_vs_reference"] > 0 for r in rows] == [True, True]

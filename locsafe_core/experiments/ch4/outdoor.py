@@ -210,7 +210,8 @@ def make_model(cfg: TrainConfig, env):
         buffer_size=cfg.replay_buffer, learning_starts=cfg.learning_starts,
         batch_size=cfg.batch_size, train_freq=1, gradient_steps=cfg.gradient_steps, n_steps=cfg.n_steps,
         exploration_initial_eps=1.0, exploration_final_eps=cfg.epsilon_min,
-        # fused Adam: the same update, five times faster on a CPU than the per-tensor loop
+        # fused Adam: the same update rule; its step is several times faster on a CPU than
+        # SB3's default per-tensor Adam (whole update: python -m locsafe_core.benchmarks.dqn_update)
         policy_kwargs=dict(net_arch=list(cfg.hidden), optimizer_kwargs=dict(fused=True)),
         seed=cfg.seed, verbose=0, device="cpu",
     )

@@ -1,0 +1,61 @@
+"""Speed of one DQN update of the Chapter 4a agent (Fig 4.8 network, batch 128).
+
+``python -m locsafe_core.benchmarks.dqn_update``
+
+Builds the SB3 DQN that :func:`locsafe_core.experiments.ch4.outdoor.make_model`
+trains with (fused Adam), fills its replay buffer with random transitions of
+the outdoor task, and times ``model.train(1 step)``; then the same model
+with SB3's default per-tensor Adam, in the same run, as the reference. One
+torch thread, as in training.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+
+from ..envs.outdoor_nav import OutdoorNavEnv
+from ..experiments.ch4 import outdoor
+from ..runtime import configure_torch
+from . import report
+
+
+def _model(fused: bool, fill: int):
+    cfg = outdoor.TrainConfig("C", episodes=1, eval_every=1, eval_tasks=1, learning_starts=0,
+                              replay_buffer=10_000)
+    env = OutdoorNavEnv(cfg.env)
+    model = outdoor.make_model(cfg, env)
+    if not fused:  # the reference: SB3's default optimiser settings
+        model.policy.optimizer = torch.optim.Adam(model.policy.parameters(), lr=cfg.learning_rate)
+    model.learn(fill)  # fills the replay buffer (and warms up)
+    return model, cfg
+
+
+def _median_update(fused: bool, updates: int, fill: int) -> float:
+    model, cfg = _model(fused, fill)
+    times = []
+    for _ in range(updates):
+        start = time.perf_counter()
+        model.train(gradient_steps=1, batch_size=cfg.batch_size)
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def main(updates: int = 500, fill: int = 2_000) -> list[dict]:
+    configure_torch()
+    fused = _median_update(True, updates, fill)
+    loop = _median_update(False, updates, fill)
+    rows = [
+        {"case": "DQN update, batch 128, fused Adam (training setting)", "median_ms": fused * 1e3,
+         "ratio_vs_reference": loop / fused},
+        {"case": "DQN update, batch 128, per-tensor Adam (SB3 default)", "median_ms": loop * 1e3,
+         "ratio_vs_reference": 1.0},
+    ]
+    report("dqn_update", rows)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
