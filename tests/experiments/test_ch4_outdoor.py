@@ -130,3 +130,13 @@ def test_dqn_update_benchmark_runs(monkeypatch, tmp_path):
     monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path))
     rows = dqn_update.main(updates=3, fill=300)
     assert [r["ratio_vs_reference"] > 0 for r in rows] == [True, True]
+
+
+def test_turning_before_end_measures_spinning():
+    from locsafe_core.envs.outdoor_nav import EpisodeRecord
+    from locsafe_core.experiments.ch4.outdoor_figures import turning_before_end
+
+    spin = EpisodeRecord(true_path=[np.array([0.0, 0.0, 0.5 * k]) for k in range(20)])
+    straight = EpisodeRecord(true_path=[np.array([0.25 * k, 0.0, 0.0]) for k in range(20)])
+    assert turning_before_end(spin) == pytest.approx(4.0)
+    assert turning_before_end(straight) == 0.0

@@ -219,6 +219,13 @@ def pose_errors(record) -> np.ndarray:
     return np.linalg.norm(t - e, axis=1)
 
 
+def turning_before_end(record, steps: int = 8) -> float:
+    """Total absolute heading change (rad) over an episode's last ``steps``
+    steps: about 4 rad means the robot was spinning at the full 2 rad/s."""
+    heading = np.unwrap(np.asarray(record.true_path)[-(steps + 1):, 2])
+    return float(np.abs(np.diff(heading)).sum())
+
+
 @dataclass(frozen=True)
 class Pick:
     index: int
