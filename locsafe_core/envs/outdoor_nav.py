@@ -24,12 +24,13 @@ at the first step the *estimate* crosses the circle of radius d_gmin, so at
 that moment the true position lies on that circle displaced by the
 estimation error. With a checking radius of d_gmin, a true position just
 outside it is as likely as one just inside *however small the error is*, and
-about half of all honest arrivals would be scored false (measured: an
-oracle route-follower on FastSLAM scores 40 % of its arrivals false at
-d_gmin, 1 % at 2 d_gmin). Twice d_gmin keeps a sub-metre estimation error a
-success and a gross one (the re-convergence to a wrong pose of Fig 4.10b) a
-false arrival. ``success_radius = goal_radius`` gives the strict reading. Outcomes are reported in
-``info["outcome"]``: ``success``, ``false_arrival``, ``collision``, ``lost``,
+about half of all honest arrivals would be scored false (the Chapter 4 page
+measures both rules live, for agent C and the map-knowing route follower).
+Twice d_gmin keeps a sub-metre estimation error a success and a gross one
+(the re-convergence to a wrong pose of Fig 4.10b) a false arrival.
+``success_radius = goal_radius`` gives the strict reading.
+
+Outcomes are reported in ``info["outcome"]``: ``success``, ``false_arrival``, ``collision``, ``lost``,
 ``timeout``; ``info["ever_lost"]`` says whether the observed-landmark count
 ever dropped below the threshold.
 

@@ -43,7 +43,7 @@ from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
 from ...rl.evaluation import run_episodes
 from ...runtime import configure_torch, seed_everything
-from .route_oracle import PrivilegedPolicy
+from .route_oracle import PrivilegedPolicy, RouteFollower
 
 #: Held-out evaluation tasks are env seeds from here on (training worlds come
 #: from the training env's own random stream, never from these seeds).
@@ -177,19 +177,17 @@ class TrainConfig:
     batch_size: int = 128  # ours
     #: n-step returns (ours; Eq 4.3 is the 1-step case): the target sums the
     #: next ``n_steps`` rewards before bootstrapping, so a penalty reaches the
-    #: decisions that led to it n times faster. Measured (seed 0): 1-step
-    #: targets plateaued near 0.25 success; 5-step ones reached 0.4-0.57 by
-    #: 1000 episodes (issue 4 notes).
+    #: decisions that led to it n times faster; in our runs 1-step targets
+    #: learned markedly slower (issue 4's notes give the runs).
     n_steps: int = 5
     gradient_steps: int = 1  # gradient steps per environment step (ours)
     learning_starts: int = 1_000  # steps of random play before learning (ours)
     hidden: tuple[int, ...] = (512, 512)  # Fig 4.8
     #: The learner sees Eq 4.1's rewards times this (ours). A constant factor
     #: leaves the optimal policy unchanged and would keep the TD errors inside
-    #: the quadratic part of SB3's Huber loss; measured, 0.01 learned *worse*
-    #: than the raw +600/-300 (0.11 vs 0.57 success at 750 episodes, seed 0,
-    #: 5-step targets, two minibatches of 128 per step), so the default
-    #: leaves the rewards as the thesis has them.
+    #: the quadratic part of SB3's Huber loss; in our runs 0.01 learned
+    #: *worse* than the raw +600/-300 (issue 4's notes), so the default leaves
+    #: the rewards as the thesis has them.
     reward_scale: float = 1.0
     checkpoint_every: int = 500  # episodes
     #: The training task, filled in from ``agent``; part of the config hash, so a
@@ -319,8 +317,6 @@ def compare_agents(a_networks: Sequence[nn.Module], c_networks: Sequence[nn.Modu
     ``oracle``, the map-knowing :class:`~.route_oracle.RouteFollower` on
     FastSLAM under both protocols as a yardstick. ``env_overrides`` change the
     task for every setting (e.g. ``success_radius`` for the strict rule)."""
-    from .route_oracle import RouteFollower
-
     seeds = test_seeds(n_tasks)
     out: dict[tuple[str, str, str], list[Evaluation]] = {}
     for agent, runs_on, protocol in SETTINGS:
