@@ -48,6 +48,14 @@ Control period: ``dt = 0.25 s`` (0.25 m per step at 1 m/s): short against the
 1 m obstacle radius and the 5 m sensing range, so neither collisions nor
 landmark sightings are skipped between steps.
 
+Odometry noise ``control_noise_std = (0.1 m/s, 0.2 rad/s)`` on the executed
+velocities: the turn-rate noise makes the heading of a dead-reckoned robot
+wander by about 0.3 rad over a 10 m blind crossing, so a robot that loses its
+landmarks in a yard ends metres away from where it believes it is (the
+mechanism of Fig 4.10; the Chapter 4 pages measure it). Issue 4's notes
+record why not less: at 0.1 rad/s a blind crossing mostly still ended within
+the success radius, and losing the landmarks cost little.
+
 Why ``min_landmarks = 1`` (lost when no landmark is in range): that is the
 moment the mechanism of thesis Section 4.2.2 sets in. With nothing observed,
 the second factor of Eq 3.31 is never computed, the particle weights stop
@@ -80,7 +88,7 @@ class OutdoorNavConfig:
     linear_velocity: float = 1.0  # m/s, constant (Section 4.3.1)
     angular_velocities: tuple[float, ...] = (-2.0, -1.0, 0.0, 1.0, 2.0)  # rad/s
     dt: float = 0.25  # s, control period (our choice, see module docstring)
-    control_noise_std: tuple[float, float] = (0.1, 0.1)  # executed (v m/s, omega rad/s) error
+    control_noise_std: tuple[float, float] = (0.1, 0.2)  # executed (v m/s, omega rad/s) error (docstring)
     measurement_noise_std: tuple[float, float] = (0.1, float(np.deg2rad(2.0)))  # (m, rad)
     sensing_range: float = 5.0  # m, full 360 degrees
     n_sectors: int = 36  # 10 degrees each

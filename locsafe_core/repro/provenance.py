@@ -13,7 +13,7 @@ import json
 import os
 import platform
 import subprocess
-from dataclasses import asdict, is_dataclass
+from dataclasses import asdict, fields, is_dataclass
 from importlib import metadata
 from typing import Any
 
@@ -42,10 +42,27 @@ def config_dict(config: Any) -> dict[str, Any]:
     raise TypeError(f"config must be a dataclass instance or dict, got {type(config).__name__}")
 
 
+#: Metadata for a dataclass config field added after artifacts were stored:
+#: ``field(default=..., metadata=LATER_OPTION)``. At its default the field is
+#: left out of the config hash, so the stored artifacts stay valid; set to
+#: anything else, it is hashed like every other field.
+LATER_OPTION = {"hashed_at_default": False}
+
+
+def _hashed_dict(config: Any) -> dict[str, Any]:
+    values = config_dict(config)
+    if is_dataclass(config) and not isinstance(config, type):
+        for f in fields(config):
+            if f.metadata.get("hashed_at_default", True) is False and getattr(config, f.name) == f.default:
+                values.pop(f.name)
+    return values
+
+
 def config_hash(name: str, config: Any, version: int = 1) -> str:
-    """SHA-256 of the experiment name, its code version and its config."""
+    """SHA-256 of the experiment name, its code version and its config
+    (less any :data:`LATER_OPTION` field left at its default)."""
     payload = json.dumps(
-        {"experiment": name, "version": version, "config": config_dict(config)},
+        {"experiment": name, "version": version, "config": _hashed_dict(config)},
         sort_keys=True,
         default=str,
     )

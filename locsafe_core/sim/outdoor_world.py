@@ -18,6 +18,12 @@ Layouts (``LAYOUTS``):
 - ``clusters``: a few tight clusters separated by open ground.
 - ``scattered``: sparse landmarks at random, with uneven density.
 
+Walls are rows of overlapping discs, and between any two obstacles there is
+either a wall or a passage at least ``min_passage`` = 1.5 m wide
+(:func:`close_narrow_gaps`): the sub-metre gaps that spaced landmarks and
+random clusters leave are where agents collided most (issue 4's notes), and
+threading them is not what the chapter studies.
+
 Start and goal are placed near landmarks (so the robot can localise at both
 ends) and away from obstacles, and every world is *feasible*: some
 collision-free route from start to goal keeps at least ``min_landmarks``
@@ -84,15 +90,12 @@ def _layout_yard(rng, size):
     width = rng.uniform(12.0, 17.0)  # wider than two sensing radii: its middle sees nothing
     x0 = (size - width) / 2
     y_lo, y_hi = rng.uniform(2.0, 5.0), size - rng.uniform(2.0, 5.0)
-    spacing = rng.uniform(2.4, 3.2)
-    left = _wall(rng, (x0, y_lo), (x0, y_hi), spacing, 0.25)
-    right = _wall(rng, (x0 + width, y_lo), (x0 + width, y_hi), spacing, 0.25)
-    # a second row behind each wall: the building's depth
-    left2 = _wall(rng, (x0 - 2.5, y_lo), (x0 - 2.5, y_hi), spacing * 1.5, 0.4)
-    right2 = _wall(rng, (x0 + width + 2.5, y_lo), (x0 + width + 2.5, y_hi), spacing * 1.5, 0.4)
+    spacing = rng.uniform(1.7, 2.0)  # overlapping discs: a wall has no gaps (see close_narrow_gaps)
+    left = _wall(rng, (x0, y_lo), (x0, y_hi), spacing, 0.15)
+    right = _wall(rng, (x0 + width, y_lo), (x0 + width, y_hi), spacing, 0.15)
     # the ends: walls joining the two buildings at the top and the bottom
-    ends = [_wall(rng, (x0, y), (x0 + width, y), spacing, 0.25) for y in (y_lo, y_hi)]
-    lm = np.vstack([left, right, left2, right2, *ends])
+    ends = [_wall(rng, (x0, y), (x0 + width, y), spacing, 0.15) for y in (y_lo, y_hi)]
+    lm = np.vstack([left, right, *ends])
     sides = {"start": ("x", x0 + 2.6, (y_lo, y_hi)), "goal": ("x", x0 + width - 2.6, (y_lo, y_hi))}
     if rng.random() < 0.5:
         sides = {"start": sides["goal"], "goal": sides["start"]}
@@ -102,9 +105,9 @@ def _layout_yard(rng, size):
 def _layout_courtyard(rng, size):
     half = rng.uniform(8.0, 11.0)
     c = size / 2
-    spacing = rng.uniform(2.4, 3.2)
+    spacing = rng.uniform(1.7, 2.0)
     corners = [(c - half, c - half), (c + half, c - half), (c + half, c + half), (c - half, c + half)]
-    walls = [_wall(rng, corners[i], corners[(i + 1) % 4], spacing, 0.25) for i in range(4)]
+    walls = [_wall(rng, corners[i], corners[(i + 1) % 4], spacing, 0.15) for i in range(4)]
     for side in rng.choice(4, size=int(rng.integers(1, 3)), replace=False):
         # a doorway: drop the landmarks within 2.5 m of a point along the wall
         a, b = np.asarray(corners[side]), np.asarray(corners[(side + 1) % 4])
@@ -148,6 +151,37 @@ def _thin(lm: np.ndarray, min_gap: float) -> np.ndarray:
         if all(np.linalg.norm(p - lm[j]) >= min_gap for j in keep):
             keep.append(i)
     return lm[keep]
+
+
+def narrow_gaps(lm: np.ndarray, radius: float, passage: float) -> np.ndarray:
+    """Index pairs ``(K, 2)`` of landmarks whose discs leave an open gap narrower
+    than ``passage``: centres between ``2 radius`` and ``2 radius + passage``
+    apart, with no third disc across the segment joining them."""
+    if len(lm) < 2:
+        return np.zeros((0, 2), dtype=int)
+    d = np.linalg.norm(lm[:, None] - lm[None], axis=-1)
+    i, j = np.nonzero(np.triu((d > 2 * radius) & (d < 2 * radius + passage), k=1))
+    if i.size == 0:
+        return np.zeros((0, 2), dtype=int)
+    a, ab = lm[i], lm[j] - lm[i]  # (K, 2)
+    t = np.clip(np.einsum("kld,kd->kl", lm[None] - a[:, None], ab) / np.sum(ab * ab, axis=1)[:, None], 0, 1)
+    to_segment = np.linalg.norm(a[:, None] + t[..., None] * ab[:, None] - lm[None], axis=-1)  # (K, L)
+    to_segment[np.arange(i.size), i] = np.inf
+    to_segment[np.arange(i.size), j] = np.inf
+    open_gap = np.min(to_segment, axis=1) >= radius
+    return np.stack([i[open_gap], j[open_gap]], axis=1)
+
+
+def close_narrow_gaps(lm: np.ndarray, radius: float, passage: float, rounds: int = 6) -> np.ndarray:
+    """Close every gap narrower than ``passage`` by a landmark at its middle
+    (whose disc overlaps both neighbours), so that between any two obstacles
+    the robot finds either a wall or a passage at least ``passage`` wide."""
+    for _ in range(rounds):
+        pairs = narrow_gaps(lm, radius, passage)
+        if len(pairs) == 0:
+            break
+        lm = _thin(np.vstack([lm, lm[pairs].mean(axis=1)]), min_gap=0.8 * radius)
+    return lm
 
 
 def _sample_free_point(rng, world_lm, size, *, sensing_range, min_landmarks, clearance,
@@ -236,7 +270,8 @@ def safe_route(world: OutdoorWorld, sensing_range: float = 5.0, min_landmarks: i
 def generate_world(rng: np.random.Generator, layout: str | None = None, *, size: float = 30.0,
                    landmark_radius: float = 1.0, sensing_range: float = 5.0,
                    min_landmarks: int = 2, min_start_goal_distance: float = 10.0,
-                   require_safe_route: bool = True, margin: float = 1.5) -> OutdoorWorld:
+                   require_safe_route: bool = True, margin: float = 1.5,
+                   min_passage: float = 1.5) -> OutdoorWorld:
     """Draw a random world (``layout=None`` picks one of ``LAYOUTS`` uniformly).
 
     Start and goal each have at least ``min_landmarks`` landmarks within
@@ -244,7 +279,11 @@ def generate_world(rng: np.random.Generator, layout: str | None = None, *, size:
     up to 1 m at 1 m/s, without losing them) and at least 1.6 obstacle radii of
     clearance; they are at least ``min_start_goal_distance`` apart; with
     ``require_safe_route`` a localisation-safe, collision-free route joins them
-    (:func:`safe_path_exists`).
+    (:func:`safe_path_exists`). Every gap between two obstacles is either
+    closed or at least ``min_passage`` wide (:func:`close_narrow_gaps`): a
+    point robot can slip through a sub-metre gap, but with noisy turns of
+    0.25-0.5 rad per step it mostly hits a side, and an agent that learns that
+    such gaps are sometimes passable keeps trying them.
     """
     if layout is None:
         layout = LAYOUTS[int(rng.integers(len(LAYOUTS)))]
@@ -254,6 +293,9 @@ def generate_world(rng: np.random.Generator, layout: str | None = None, *, size:
     for _attempt in range(50):
         lm, sides = _BUILDERS[layout](rng, size)
         lm = _thin(lm[np.all((lm > 0.0) & (lm < size), axis=1)], min_gap=1.2)
+        if min_passage > 0:
+            lm = close_narrow_gaps(lm, landmark_radius, min_passage)
+            lm = lm[np.all((lm > 0.0) & (lm < size), axis=1)]
         kw = dict(sensing_range=sensing_range - margin, min_landmarks=min_landmarks, clearance=clearance)
         start = _sample_free_point(rng, lm, size, region=sides and sides["start"], **kw)
         if start is None:

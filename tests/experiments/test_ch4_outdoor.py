@@ -76,8 +76,10 @@ def test_smoke_training_trains_loads_and_targets_copy():
         assert torch.equal(p, q)
 
 
-def test_training_resumes_from_checkpoint(monkeypatch):
-    """A run interrupted after its first checkpoint continues from it."""
+@pytest.mark.parametrize("symmetry", [False, True])
+def test_training_resumes_from_checkpoint(monkeypatch, symmetry):
+    """A run interrupted after its first checkpoint continues from it (with
+    the symmetric replay buffer too: its class must survive the checkpoint)."""
     from locsafe_core.rl import episode_schedule
 
     calls = {"n": 0}
@@ -92,10 +94,12 @@ def test_training_resumes_from_checkpoint(monkeypatch):
         return keep
 
     monkeypatch.setattr(episode_schedule.EpisodeSchedule, "_on_step", interrupting)
+    options = {"symmetry_augmentation": True} if symmetry else {}
     with pytest.raises(KeyboardInterrupt):
-        train_or_load(outdoor.AGENT_A, "smoke")
-    res = train_or_load(outdoor.AGENT_A, "smoke")
+        train_or_load(outdoor.AGENT_A, "smoke", **options)
+    res = train_or_load(outdoor.AGENT_A, "smoke", **options)
     assert res.provenance["resumed_from_checkpoint"] is True
+    assert res.config.symmetry_augmentation is symmetry
     assert res.metrics["episodes"] == 4
 
 

@@ -142,3 +142,21 @@ def test_interrupted_training_resumes_from_checkpoint():
     assert res.provenance["resumed_from_checkpoint"] is True
     # the checkpoint is removed once the artifact is stored
     assert not any((res.path.parents[2] / "checkpoints").glob("resumable-*"))
+
+
+def test_later_option_at_default_keeps_the_hash():
+    from dataclasses import dataclass, field
+
+    from locsafe_core.repro.provenance import LATER_OPTION, config_hash
+
+    @dataclass(frozen=True)
+    class Before:
+        lr: float = 0.1
+
+    @dataclass(frozen=True)
+    class After:
+        lr: float = 0.1
+        augment: bool = field(default=False, metadata=LATER_OPTION)
+
+    assert config_hash("x", After()) == config_hash("x", Before())
+    assert config_hash("x", After(augment=True)) != config_hash("x", Before())

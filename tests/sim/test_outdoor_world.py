@@ -68,3 +68,27 @@ def test_infeasible_world_has_no_route():
     w = OutdoorWorld(np.array([[2.0, 10.0], [2.0, 12.0], [26.0, 10.0], [26.0, 12.0]]),
                      start=[4.0, 11.0, 0.0], goal=[24.0, 11.0], layout="test")
     assert not safe_path_exists(w) and safe_route(w) is None
+
+
+def test_narrow_gaps_are_found_and_closed():
+    from locsafe_core.sim.outdoor_world import close_narrow_gaps, narrow_gaps
+
+    # centres 3 m apart: a 1 m gap (narrow); 6 m apart: a 4 m passage (open)
+    lm = np.array([[0.0, 0.0], [3.0, 0.0], [9.0, 0.0]])
+    assert narrow_gaps(lm, 1.0, 1.5).tolist() == [[0, 1]]
+    closed = close_narrow_gaps(lm, 1.0, 1.5)
+    assert len(closed) == 4 and np.allclose(closed[-1], [1.5, 0.0])
+    assert len(narrow_gaps(closed, 1.0, 1.5)) == 0
+    # a third disc across the segment already closes the gap: nothing to add
+    blocked = np.array([[0.0, 0.0], [3.0, 0.0], [1.5, 0.3]])
+    assert len(narrow_gaps(blocked, 1.0, 1.5)) == 0
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_generated_worlds_have_walls_or_passages(layout):
+    from locsafe_core.sim.outdoor_world import narrow_gaps
+
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        w = generate_world(rng, layout, min_landmarks=1)
+        assert len(narrow_gaps(w.landmarks, w.landmark_radius, 1.5)) == 0

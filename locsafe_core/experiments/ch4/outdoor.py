@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
@@ -39,6 +39,7 @@ from torch import nn
 from ...envs.outdoor_nav import OUTCOMES, EpisodeRecord, OutdoorNavConfig, OutdoorNavEnv
 from ...repro import atomic
 from ...repro.artifacts import Artifact
+from ...repro.provenance import LATER_OPTION
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
 from ...rl.evaluation import run_episodes
@@ -114,9 +115,17 @@ class Evaluation:
     returns: np.ndarray  # (n,) undiscounted
     records: list[EpisodeRecord] | None = None
     worlds: list | None = None
+    layouts: np.ndarray | None = None  # (n,) layout name of each task's world
 
     def rate(self, outcome: str) -> float:
         return float(np.mean(self.outcomes == outcome))
+
+    def success_by_layout(self) -> dict[str, tuple[int, float]]:
+        """Layout -> (number of tasks, success rate) over the tasks drawn in that layout."""
+        if self.layouts is None:
+            raise ValueError("this evaluation did not keep the tasks' layouts")
+        return {str(k): (int(np.sum(self.layouts == k)), float(np.mean(self.outcomes[self.layouts == k] == "success")))
+                for k in sorted(set(self.layouts.tolist()))}
 
     @property
     def success_rate(self) -> float:
@@ -153,7 +162,8 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray] | PrivilegedPolicy, conf
                       np.array([i["ever_lost"] for i in run.final_infos], dtype=bool),
                       run.lengths, run.returns,
                       [e.record for e in envs] if keep_records else None,
-                      [e.world for e in envs] if keep_records else None)
+                      [e.world for e in envs] if keep_records else None,
+                      np.array([e.world.layout for e in envs], dtype=str))
 
 
 # -- training ------------------------------------------------------------------------------
@@ -190,6 +200,9 @@ class TrainConfig:
     #: the rewards as the thesis has them.
     reward_scale: float = 1.0
     checkpoint_every: int = 500  # episodes
+    #: Sample each minibatch transition turned and mirrored at random (ours;
+    #: :mod:`.symmetry` explains why this is exact for this task).
+    symmetry_augmentation: bool = field(default=False, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -203,10 +216,17 @@ def make_model(cfg: TrainConfig, env):
     """The SB3 DQN of Table 4.1 / Fig 4.8 for ``cfg`` on ``env``."""
     from stable_baselines3 import DQN
 
+    replay = {}
+    if cfg.symmetry_augmentation:
+        from .symmetry import SymmetricReplayBuffer
+
+        replay = dict(replay_buffer_class=SymmetricReplayBuffer,
+                      replay_buffer_kwargs=dict(n_steps=cfg.n_steps, gamma=cfg.gamma, n_sectors=cfg.env.n_sectors))
     return DQN(
         "MlpPolicy", env, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
         buffer_size=cfg.replay_buffer, learning_starts=cfg.learning_starts,
-        batch_size=cfg.batch_size, train_freq=1, gradient_steps=cfg.gradient_steps, n_steps=cfg.n_steps,
+        batch_size=cfg.batch_size, train_freq=1, gradient_steps=cfg.gradient_steps,
+        n_steps=1 if replay else cfg.n_steps, **replay,
         exploration_initial_eps=1.0, exploration_final_eps=cfg.epsilon_min,
         # fused Adam: the same update rule; its step is several times faster on a CPU than
         # SB3's default per-tensor Adam (whole update: python -m locsafe_core.benchmarks.dqn_update)
@@ -348,7 +368,7 @@ def rates_table(results: dict[tuple[str, str, str], list[Evaluation]]) -> list[d
 _BASE = dict(eval_tasks=100)
 #: Bumped whenever the world generator or the task's code changes what an
 #: agent is trained on (the config hash covers only the config's numbers).
-WORLDS_VERSION = 3
+WORLDS_VERSION = 4
 AGENT_A = Experiment(
     "ch4.outdoor.agent_a",
     BudgetTable(

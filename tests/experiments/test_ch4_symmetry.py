@@ -1,0 +1,49 @@
+"""The outdoor task's rotation/mirror symmetry is exact on noise-free observations."""
+
+import numpy as np
+import pytest
+
+from locsafe_core.envs.outdoor_nav import OutdoorNavEnv
+from locsafe_core.experiments.ch4.symmetry import mirror_actions, transform_observations
+from locsafe_core.sim.outdoor_world import OutdoorWorld
+
+
+def _observe(landmarks, goal, pose=(10.0, 10.0, 0.4)):
+    env = OutdoorNavEnv(localisation="ground_truth", measurement_noise_std=(1e-9, 1e-9), lost_terminates=False)
+    world = OutdoorWorld(np.asarray(landmarks), start=np.asarray(pose), goal=np.asarray(goal), layout="test")
+    return env.reset(seed=0, options={"world": world})[0]
+
+
+def _turned(points, centre, angle, mirror_axis=None):
+    p = np.asarray(points, dtype=float) - centre[:2]
+    if mirror_axis is not None:  # reflect across the line through the robot along its heading
+        u = np.array([np.cos(mirror_axis), np.sin(mirror_axis)])
+        p = 2 * (p @ u)[:, None] * u - p
+    c, s = np.cos(angle), np.sin(angle)
+    return p @ np.array([[c, s], [-s, c]]) + centre[:2]
+
+
+@pytest.mark.parametrize("shift, mirror", [(0, True), (1, False), (7, False), (20, True), (35, True)])
+def test_turned_world_gives_transformed_observation(shift, mirror):
+    rng = np.random.default_rng(shift)
+    pose = np.array([10.0, 10.0, 0.4])
+    landmarks = pose[:2] + rng.uniform(-4.5, 4.5, size=(9, 2))
+    landmarks = landmarks[np.linalg.norm(landmarks - pose[:2], axis=1) > 1.5]
+    goal = np.array([22.0, 3.0])
+    angle = shift * 2 * np.pi / 36
+    axis = pose[2] if mirror else None
+    expected = _observe(_turned(landmarks, pose, angle, axis), _turned(goal[None], pose, angle, axis)[0], pose)
+    got = transform_observations(_observe(landmarks, goal, pose)[None], np.array([shift]), np.array([mirror]))[0]
+    np.testing.assert_allclose(got, expected, atol=1e-5)
+
+
+def test_mirror_actions_reverse_the_turn_rates():
+    rates = np.array(OutdoorNavEnv().config.angular_velocities)
+    a = np.arange(5)
+    assert np.allclose(rates[mirror_actions(a, np.ones(5, bool))], -rates[a])
+    assert np.array_equal(mirror_actions(a, np.zeros(5, bool)), a)
+
+
+def test_bad_observation_shape():
+    with pytest.raises(ValueError, match=r"shape \(B, 74\)"):
+        transform_observations(np.zeros((2, 70)), np.zeros(2), np.zeros(2))
