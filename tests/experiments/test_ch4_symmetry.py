@@ -1,4 +1,4 @@
-"""The outdoor task's rotation/mirror symmetry is exact on noise-free observations."""
+"""The outdoor task's mirror symmetry holds for its dynamics; turns map observations only."""
 
 import numpy as np
 import pytest
@@ -47,3 +47,44 @@ def test_mirror_actions_reverse_the_turn_rates():
 def test_bad_observation_shape():
     with pytest.raises(ValueError, match=r"shape \(B, 74\)"):
         transform_observations(np.zeros((2, 70)), np.zeros(2), np.zeros(2))
+
+
+def _rollout(landmarks, goal, pose, actions):
+    env = OutdoorNavEnv(localisation="ground_truth", measurement_noise_std=(1e-9, 1e-9),
+                        control_noise_std=(0.0, 0.0), lost_terminates=False)
+    world = OutdoorWorld(np.asarray(landmarks), start=np.asarray(pose), goal=np.asarray(goal), layout="test")
+    out = [env.reset(seed=0, options={"world": world})[0]]
+    for a in actions:
+        out.append(env.step(int(a))[0])
+    return np.array(out)
+
+
+def _scene(seed):
+    rng = np.random.default_rng(seed)
+    pose = np.array([10.0, 10.0, 0.4])
+    landmarks = pose[:2] + rng.uniform(-4.5, 4.5, size=(12, 2))
+    return pose, landmarks[np.linalg.norm(landmarks - pose[:2], axis=1) > 2.5], np.array([22.0, 3.0])
+
+
+def test_mirrored_world_mirrors_the_whole_transition():
+    pose, landmarks, goal = _scene(1)
+    actions = np.array([4, 4, 3, 2, 0, 1, 2, 2])
+    original = _rollout(landmarks, goal, pose, actions)
+    mirrored = _rollout(_turned(landmarks, pose, 0.0, pose[2]), _turned(goal[None], pose, 0.0, pose[2])[0], pose,
+                        mirror_actions(actions, np.ones(len(actions), bool)))
+    n = len(original)
+    np.testing.assert_allclose(transform_observations(original, np.zeros(n), np.ones(n, bool)), mirrored, atol=1e-5)
+
+
+def test_turned_world_is_not_a_symmetry_of_the_dynamics():
+    """A turn maps the first observation exactly but not the next ones: the
+    robot drives along its own heading, so what was ahead now slides past."""
+    pose, landmarks, goal = _scene(2)
+    actions = np.full(6, 2)  # straight ahead
+    shift = 9  # 90 degrees
+    original = _rollout(landmarks, goal, pose, actions)
+    turned = _rollout(_turned(landmarks, pose, shift * np.pi / 18), _turned(goal[None], pose, shift * np.pi / 18)[0],
+                      pose, actions)
+    mapped = transform_observations(original, np.full(len(original), shift), np.zeros(len(original), bool))
+    np.testing.assert_allclose(mapped[0], turned[0], atol=1e-5)
+    assert not np.allclose(mapped[-1], turned[-1], atol=1e-3)

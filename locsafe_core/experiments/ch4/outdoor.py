@@ -200,7 +200,7 @@ class TrainConfig:
     #: the rewards as the thesis has them.
     reward_scale: float = 1.0
     checkpoint_every: int = 500  # episodes
-    #: Sample each minibatch transition turned and mirrored at random (ours;
+    #: Sample each minibatch transition mirrored at random (ours;
     #: :mod:`.symmetry` explains why this is exact for this task).
     symmetry_augmentation: bool = field(default=False, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a

@@ -1,22 +1,23 @@
-"""The rotation and mirror symmetry of the outdoor task, as replay augmentation.
+"""The mirror symmetry of the outdoor task, as replay augmentation.
 
-The agent never sees its absolute heading: its observation (Section 4.3.1) is
-what the sensor reports in the robot's frame, 36 sectors of 10 degrees, plus
-the goal's distance and bearing. Turn the whole world about the robot by
-``s`` sectors and the observation turns with it: both sector lists shift
-circularly by ``s`` and the goal bearing grows by ``s`` times 10 degrees; the
-transition that follows is the same, because the dynamics and the noise do
-not depend on the heading. Mirror the world left-right and the sector lists
-reverse (sector ``k`` becomes ``n - k``, since sector ``n/2`` points straight
-ahead), the goal bearing changes sign, and so does every turn rate:
+The agent's observation (Section 4.3.1) is in the robot's frame: 36 sectors
+of 10 degrees, sector ``n/2`` straight ahead, plus the goal's distance and
+bearing. Mirror the world across the robot's heading line and the robot
+still drives straight ahead; the sector lists reverse (sector ``k`` becomes
+``n - k``), the goal bearing changes sign, and so does every turn rate:
 action ``i`` of the symmetric set ``(-2, -1, 0, 1, 2)`` becomes ``4 - i``.
+The dynamics, the noise and the rewards are the same on both sides, so a
+stored transition ``(o, a, r, o')`` and its mirror image are equally valid,
+and :class:`SymmetricReplayBuffer` hands out one or the other at random.
 
-So a stored transition ``(o, a, r, o')`` stands for 72 equally valid ones
-(36 rotations, with or without the mirror): :class:`SymmetricReplayBuffer`
-applies a random one to each sampled transition, to ``o`` and ``o'`` alike.
-An MLP (Fig 4.8) otherwise has to learn "a landmark dead ahead is dangerous"
-once per sector. This is our addition to Algorithm 1 (its line 13 samples
-the minibatch); ``TrainConfig.symmetry_augmentation`` switches it on.
+Rotations are *not* a symmetry, although they map observations onto
+observations exactly: the robot always moves along its own heading, so a
+landmark dead ahead approaches while the same landmark turned to the side
+slides past. (We learned this the hard way: training on rotated replay
+collapsed; issue 4's notes.) The tests check the mirror on the dynamics,
+not only on the observation. This is our addition to Algorithm 1 (its line
+13 samples the minibatch); ``TrainConfig.symmetry_augmentation`` switches it
+on.
 """
 
 from __future__ import annotations
@@ -28,8 +29,10 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 
 def transform_observations(obs: np.ndarray, shift: np.ndarray, mirror: np.ndarray, n_sectors: int = 36) -> np.ndarray:
-    """Observations ``(B, 2 n + 2)`` of a world turned by ``shift`` sectors
-    (``(B,)`` ints) after mirroring where ``mirror`` (``(B,)`` bools) is set.
+    """Observations ``(B, 2 n + 2)`` of the world mirrored across the robot's
+    heading where ``mirror`` (``(B,)`` bools) is set, then turned by
+    ``shift`` sectors (``(B,)`` ints; 0 for the augmentation, see the module
+    docstring: a turn maps observations, not transitions).
 
     Layout as :func:`~locsafe_core.envs.outdoor_nav.sector_observation` plus
     the goal: counts ``[0, n)``, nearest distances ``[n, 2n)``, goal distance,
@@ -41,7 +44,7 @@ def transform_observations(obs: np.ndarray, shift: np.ndarray, mirror: np.ndarra
         raise ValueError(f"expected observations of shape (B, {2 * n + 2}), got {obs.shape}")
     shift, mirror = np.asarray(shift, dtype=int), np.asarray(mirror, dtype=bool)
     k = np.arange(n)
-    # output sector j reads input sector (j - shift) (rotation), itself mirrored: k -> (n - k) % n
+    # output sector j reads input sector (j - shift) (turn), itself mirrored: k -> (n - k) % n
     source = (k[None, :] - shift[:, None]) % n
     source = np.where(mirror[:, None], (n - source) % n, source)
     rows = np.arange(len(obs))[:, None]
@@ -61,10 +64,10 @@ def mirror_actions(actions: np.ndarray, mirror: np.ndarray, n_actions: int = 5) 
 
 
 class SymmetricReplayBuffer(NStepReplayBuffer):
-    """SB3's n-step replay buffer whose samples come out turned and mirrored
-    at random (one draw per transition, the same for ``o`` and ``o'``).
-    Draws use numpy's global generator, as SB3's own sampling does, so a
-    seeded run repeats."""
+    """SB3's n-step replay buffer whose samples come out mirrored at random
+    (one coin per transition, the same for ``o``, ``a`` and ``o'``). Draws use
+    numpy's global generator, as SB3's own sampling does, so a seeded run
+    repeats."""
 
     def __init__(self, *args, n_sectors: int = 36, **kwargs):
         super().__init__(*args, **kwargs)
@@ -72,14 +75,13 @@ class SymmetricReplayBuffer(NStepReplayBuffer):
 
     def _get_samples(self, batch_inds: np.ndarray, env=None) -> ReplayBufferSamples:
         s = super()._get_samples(batch_inds, env)
-        b = len(batch_inds)
-        shift = np.random.randint(0, self.n_sectors, size=b)
-        mirror = np.random.random(b) < 0.5
+        mirror = np.random.random(len(batch_inds)) < 0.5
+        no_turn = np.zeros(len(batch_inds), dtype=int)
         n_actions = int(self.action_space.n)  # type: ignore[attr-defined]
 
-        def turn(x: torch.Tensor) -> torch.Tensor:
-            return self.to_torch(transform_observations(x.cpu().numpy(), shift, mirror, self.n_sectors))
+        def mirrored(x: torch.Tensor) -> torch.Tensor:
+            return self.to_torch(transform_observations(x.cpu().numpy(), no_turn, mirror, self.n_sectors))
 
         actions = self.to_torch(mirror_actions(s.actions.cpu().numpy(), mirror[:, None], n_actions))
-        return s._replace(observations=turn(s.observations), next_observations=turn(s.next_observations),
+        return s._replace(observations=mirrored(s.observations), next_observations=mirrored(s.next_observations),
                           actions=actions.to(s.actions.dtype))
