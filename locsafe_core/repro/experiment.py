@@ -219,6 +219,7 @@ def train_or_load(
         return result
 
     ctx = TrainContext(experiment, requested, digest)
+    code = provenance.git_commit()  # the code that runs, not what is checked out when it ends
     start = time.perf_counter()
     art = experiment.train(config, ctx)
     if not isinstance(art, Artifact):
@@ -230,6 +231,7 @@ def train_or_load(
         budget=requested.value,
         wall_time_s=time.perf_counter() - start,
         seed=getattr(config, "seed", None),
+        git=code,
     ) | {"resumed_from_checkpoint": bool(art.provenance.get("resumed_from_checkpoint", False))}
     art.save(dest, digest)
     ctx.clear_checkpoint()

@@ -114,8 +114,10 @@ def collect(
     budget: str,
     wall_time_s: float,
     seed: int | None = None,
+    git: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """A provenance record for one finished training run."""
+    """A provenance record for one finished training run; ``git`` is the
+    commit the run started from (read now when not given)."""
     return {
         "experiment": experiment,
         "budget": str(budget),
@@ -124,7 +126,7 @@ def collect(
         "seed": seed,
         "wall_time_s": round(float(wall_time_s), 3),
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "git": git_commit(),
+        "git": git if git is not None else git_commit(),
         "versions": package_versions(),
         "machine": machine(),
     }

@@ -160,3 +160,12 @@ def test_later_option_at_default_keeps_the_hash():
 
     assert config_hash("x", After()) == config_hash("x", Before())
     assert config_hash("x", After(augment=True)) != config_hash("x", Before())
+
+
+def test_provenance_records_the_commit_the_run_started_from(monkeypatch):
+    from locsafe_core.repro import provenance
+
+    commits = iter([{"commit": "at-start", "dirty": False}, {"commit": "at-end", "dirty": True}])
+    monkeypatch.setattr(provenance, "git_commit", lambda: next(commits))
+    res = train_or_load(EXP, "smoke", retrain=True)
+    assert res.provenance["git"] == {"commit": "at-start", "dirty": False}
