@@ -76,10 +76,11 @@ def test_smoke_training_trains_loads_and_targets_copy():
         assert torch.equal(p, q)
 
 
-@pytest.mark.parametrize("symmetry", [False, True])
-def test_training_resumes_from_checkpoint(monkeypatch, symmetry):
+@pytest.mark.parametrize("options", [{}, {"symmetry_augmentation": True}, {"validation_tasks": 2}])
+def test_training_resumes_from_checkpoint(monkeypatch, options):
     """A run interrupted after its first checkpoint continues from it (with
-    the symmetric replay buffer too: its class must survive the checkpoint)."""
+    the symmetric replay buffer, whose class must survive the checkpoint, and
+    with the validation choice, whose kept network must)."""
     from locsafe_core.rl import episode_schedule
 
     calls = {"n": 0}
@@ -94,12 +95,19 @@ def test_training_resumes_from_checkpoint(monkeypatch, symmetry):
         return keep
 
     monkeypatch.setattr(episode_schedule.EpisodeSchedule, "_on_step", interrupting)
-    options = {"symmetry_augmentation": True} if symmetry else {}
     with pytest.raises(KeyboardInterrupt):
         train_or_load(outdoor.AGENT_A, "smoke", **options)
     res = train_or_load(outdoor.AGENT_A, "smoke", **options)
     assert res.provenance["resumed_from_checkpoint"] is True
-    assert res.config.symmetry_augmentation is symmetry
+    assert res.config.symmetry_augmentation is options.get("symmetry_augmentation", False)
+    if options.get("validation_tasks"):
+        curve = res.metrics["curve"]
+        kept = res.metrics["selected_episode"]
+        assert kept in curve["episode"] and len(curve["validation_success_rate"]) == len(curve["episode"])
+        assert res.metrics["final_success_rate"] == curve["success_rate"][curve["episode"].index(kept)]
+        again = outdoor.evaluate(outdoor.greedy(outdoor.load_network(res.state)), res.config.env,
+                                 outdoor.test_seeds(res.config.eval_tasks))
+        assert again.success_rate == res.metrics["final_success_rate"]
     assert res.metrics["episodes"] == 4
 
 

@@ -28,6 +28,7 @@ pass of the Q network per step. Two protocols:
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
@@ -49,6 +50,9 @@ from .route_oracle import PrivilegedPolicy, RouteFollower
 #: Held-out evaluation tasks are env seeds from here on (training worlds come
 #: from the training env's own random stream, never from these seeds).
 TEST_SEED_BASE = 1_000_000
+#: Validation tasks (for choosing which network to keep) are seeds from here
+#: on, disjoint from the test tasks, so the choice never sees a test task.
+VALIDATION_SEED_BASE = 2_000_000
 
 PROTOCOLS = ("thesis", "consequences")
 
@@ -147,6 +151,10 @@ def test_seeds(n: int) -> np.ndarray:
     return TEST_SEED_BASE + np.arange(n)
 
 
+def validation_seeds(n: int) -> np.ndarray:
+    return VALIDATION_SEED_BASE + np.arange(n)
+
+
 def evaluate(policy: Callable[[np.ndarray], np.ndarray] | PrivilegedPolicy, config: OutdoorNavConfig,
              seeds: Sequence[int], *, keep_records: bool = False) -> Evaluation:
     """Run one episode per seed, all in lockstep; the policy sees a batch per
@@ -203,6 +211,10 @@ class TrainConfig:
     #: Sample each minibatch transition mirrored at random (ours;
     #: :mod:`.symmetry` explains why this is exact for this task).
     symmetry_augmentation: bool = field(default=False, metadata=LATER_OPTION)
+    #: Keep the network that did best on this many validation tasks at the
+    #: evaluation points (early stopping; ours), instead of the last one; 0
+    #: keeps the last. The test curve of Fig 4.12 is unchanged.
+    validation_tasks: int = field(default=0, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -239,7 +251,10 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     """Train agent ``cfg.agent`` for ``cfg.episodes`` episodes, evaluating the
     greedy policy on ``cfg.eval_tasks`` test tasks every ``cfg.eval_every``
     episodes under the thesis protocol. Checkpoints (model, replay buffer,
-    schedule, curve) every ``cfg.checkpoint_every`` episodes, and resumes."""
+    schedule, curve) every ``cfg.checkpoint_every`` episodes, and resumes.
+    With ``cfg.validation_tasks``, also scores each evaluated network on that
+    many validation tasks and returns the best of them, not the last, with
+    its test success rate as ``final_success_rate`` (early stopping)."""
     from stable_baselines3 import DQN
     from stable_baselines3.common.monitor import Monitor
 
@@ -256,6 +271,8 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     eval_config = cfg.env
     seeds = test_seeds(cfg.eval_tasks)
     curve: dict[str, list] = {"episode": [], "success_rate": [], "lost_rate": [], "collision_rate": []}
+    best: dict = {"validation_success": -1.0, "episode": None, "test_success": None}
+    best_weights: list[bytes] = []  # the kept network, serialised (empty until the first evaluation)
     schedule = EpisodeSchedule(epsilon_decay=cfg.epsilon_decay, epsilon_min=cfg.epsilon_min,
                                target_update_episodes=cfg.target_update_episodes,
                                max_episodes=cfg.episodes)
@@ -267,6 +284,9 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         saved = json.loads((ckpt / "schedule.json").read_text())
         schedule.load_state(saved["schedule"])
         curve = saved["curve"]
+        best = saved.get("best", best)
+        if (ckpt / "best.pt").is_file():
+            best_weights.append((ckpt / "best.pt").read_bytes())
     else:
         model = make_model(cfg, env)
 
@@ -281,6 +301,12 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         curve["success_rate"].append(result.success_rate)
         curve["lost_rate"].append(result.rate("lost"))
         curve["collision_rate"].append(result.rate("collision"))
+        if cfg.validation_tasks:
+            score = evaluate(greedy(network), eval_config, validation_seeds(cfg.validation_tasks)).success_rate
+            curve.setdefault("validation_success_rate", []).append(score)
+            if score > best["validation_success"]:
+                best.update(validation_success=score, episode=episodes, test_success=result.success_rate)
+                best_weights[:] = [_weights_bytes(network)]
         bar.set_postfix(success=f"{result.success_rate:.2f}", eps=f"{schedule.epsilon:.2f}")
 
     def checkpoint(episodes: int) -> None:
@@ -289,7 +315,9 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         with atomic.atomic_directory(ckpt) as tmp:
             model.save(tmp / "model.zip")
             model.save_replay_buffer(tmp / "replay.pkl")
-            atomic.write_json(tmp / "schedule.json", {"schedule": schedule.state(), "curve": curve})
+            if best_weights:
+                (tmp / "best.pt").write_bytes(best_weights[0])
+            atomic.write_json(tmp / "schedule.json", {"schedule": schedule.state(), "curve": curve, "best": best})
 
     schedule.hooks = [(1, lambda _e: bar.update(1)), (cfg.eval_every, evaluate_now),
                       (cfg.checkpoint_every, checkpoint)]
@@ -301,14 +329,26 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         evaluate_now(schedule.episodes)
 
     weights = {k: v.detach().clone().float() for k, v in model.q_net.q_net.state_dict().items()}
+    final_success = curve["success_rate"][-1]
+    selection = {}
+    if cfg.validation_tasks:
+        weights = torch.load(io.BytesIO(best_weights[0]), weights_only=True)
+        final_success = best["test_success"]
+        selection = {"selected_episode": best["episode"], "selected_validation_success": best["validation_success"]}
     returns = np.asarray(schedule.episode_returns, dtype=np.float32)
     return Artifact(
         state={"q_network": weights, "episode_returns": torch.from_numpy(returns)},
-        metrics={"curve": curve, "final_success_rate": curve["success_rate"][-1],
+        metrics={"curve": curve, "final_success_rate": final_success, **selection,
                  "episodes": schedule.episodes, "steps": int(model.num_timesteps),
                  "eval_tasks": cfg.eval_tasks, "test_seed_base": TEST_SEED_BASE},
         provenance={"resumed_from_checkpoint": resumed},
     )
+
+
+def _weights_bytes(network: nn.Module) -> bytes:
+    buffer = io.BytesIO()
+    torch.save({k: v.detach().clone().float() for k, v in network.state_dict().items()}, buffer)
+    return buffer.getvalue()
 
 
 def load_network(state: dict, hidden: Sequence[int] = (512, 512)) -> nn.Sequential:
