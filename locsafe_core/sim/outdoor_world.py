@@ -175,7 +175,9 @@ def narrow_gaps(lm: np.ndarray, radius: float, passage: float) -> np.ndarray:
 def close_narrow_gaps(lm: np.ndarray, radius: float, passage: float, rounds: int = 6) -> np.ndarray:
     """Close every gap narrower than ``passage`` by a landmark at its middle
     (whose disc overlaps both neighbours), so that between any two obstacles
-    the robot finds either a wall or a passage at least ``passage`` wide."""
+    the robot finds either a wall or a passage at least ``passage`` wide.
+    New landmarks can make new narrow gaps, hence up to ``rounds`` passes
+    (the tests check that none is left in generated worlds)."""
     for _ in range(rounds):
         pairs = narrow_gaps(lm, radius, passage)
         if len(pairs) == 0:
@@ -293,9 +295,8 @@ def generate_world(rng: np.random.Generator, layout: str | None = None, *, size:
     for _attempt in range(50):
         lm, sides = _BUILDERS[layout](rng, size)
         lm = _thin(lm[np.all((lm > 0.0) & (lm < size), axis=1)], min_gap=1.2)
-        if min_passage > 0:
+        if min_passage > 0:  # the added midpoints lie between in-bounds landmarks, so in bounds too
             lm = close_narrow_gaps(lm, landmark_radius, min_passage)
-            lm = lm[np.all((lm > 0.0) & (lm < size), axis=1)]
         kw = dict(sensing_range=sensing_range - margin, min_landmarks=min_landmarks, clearance=clearance)
         start = _sample_free_point(rng, lm, size, region=sides and sides["start"], **kw)
         if start is None:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from locsafe_core.envs.outdoor_nav import OutdoorNavEnv
-from locsafe_core.experiments.ch4.symmetry import mirror_actions, transform_observations
+from locsafe_core.experiments.ch4.symmetry import mirror_actions, mirror_observations
 from locsafe_core.sim.outdoor_world import OutdoorWorld
 
 
@@ -12,6 +12,17 @@ def _observe(landmarks, goal, pose=(10.0, 10.0, 0.4)):
     env = OutdoorNavEnv(localisation="ground_truth", measurement_noise_std=(1e-9, 1e-9), lost_terminates=False)
     world = OutdoorWorld(np.asarray(landmarks), start=np.asarray(pose), goal=np.asarray(goal), layout="test")
     return env.reset(seed=0, options={"world": world})[0]
+
+
+def _turn_observations(obs, shift, n=36):
+    """The observation of the world turned by ``shift`` sectors about the robot
+    (a map of observations only; see test_turned_world_is_not_a_symmetry...)."""
+    obs = np.asarray(obs)
+    out = obs.copy()
+    out[:, :n] = np.roll(obs[:, :n], shift, axis=1)
+    out[:, n:2 * n] = np.roll(obs[:, n:2 * n], shift, axis=1)
+    out[:, 2 * n + 1] = (obs[:, 2 * n + 1] + shift * 2 * np.pi / n + np.pi) % (2 * np.pi) - np.pi
+    return out
 
 
 def _turned(points, centre, angle, mirror_axis=None):
@@ -33,7 +44,7 @@ def test_turned_world_gives_transformed_observation(shift, mirror):
     angle = shift * 2 * np.pi / 36
     axis = pose[2] if mirror else None
     expected = _observe(_turned(landmarks, pose, angle, axis), _turned(goal[None], pose, angle, axis)[0], pose)
-    got = transform_observations(_observe(landmarks, goal, pose)[None], np.array([shift]), np.array([mirror]))[0]
+    got = _turn_observations(mirror_observations(_observe(landmarks, goal, pose)[None], np.array([mirror])), shift)[0]
     np.testing.assert_allclose(got, expected, atol=1e-5)
 
 
@@ -46,7 +57,7 @@ def test_mirror_actions_reverse_the_turn_rates():
 
 def test_bad_observation_shape():
     with pytest.raises(ValueError, match=r"shape \(B, 74\)"):
-        transform_observations(np.zeros((2, 70)), np.zeros(2), np.zeros(2))
+        mirror_observations(np.zeros((2, 70)), np.zeros(2))
 
 
 def _rollout(landmarks, goal, pose, actions):
@@ -73,7 +84,7 @@ def test_mirrored_world_mirrors_the_whole_transition():
     mirrored = _rollout(_turned(landmarks, pose, 0.0, pose[2]), _turned(goal[None], pose, 0.0, pose[2])[0], pose,
                         mirror_actions(actions, np.ones(len(actions), bool)))
     n = len(original)
-    np.testing.assert_allclose(transform_observations(original, np.zeros(n), np.ones(n, bool)), mirrored, atol=1e-5)
+    np.testing.assert_allclose(mirror_observations(original, np.ones(n, bool)), mirrored, atol=1e-5)
 
 
 def test_turned_world_is_not_a_symmetry_of_the_dynamics():
@@ -85,6 +96,6 @@ def test_turned_world_is_not_a_symmetry_of_the_dynamics():
     original = _rollout(landmarks, goal, pose, actions)
     turned = _rollout(_turned(landmarks, pose, shift * np.pi / 18), _turned(goal[None], pose, shift * np.pi / 18)[0],
                       pose, actions)
-    mapped = transform_observations(original, np.full(len(original), shift), np.zeros(len(original), bool))
+    mapped = _turn_observations(original, shift)
     np.testing.assert_allclose(mapped[0], turned[0], atol=1e-5)
     assert not np.allclose(mapped[-1], turned[-1], atol=1e-3)

@@ -238,7 +238,7 @@ def make_model(cfg: TrainConfig, env):
         "MlpPolicy", env, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
         buffer_size=cfg.replay_buffer, learning_starts=cfg.learning_starts,
         batch_size=cfg.batch_size, train_freq=1, gradient_steps=cfg.gradient_steps,
-        n_steps=1 if replay else cfg.n_steps, **replay,
+        n_steps=1 if replay else cfg.n_steps, **replay,  # a custom buffer takes n_steps itself
         exploration_initial_eps=1.0, exploration_final_eps=cfg.epsilon_min,
         # fused Adam: the same update rule; its step is several times faster on a CPU than
         # SB3's default per-tensor Adam (whole update: python -m locsafe_core.benchmarks.dqn_update)
@@ -272,7 +272,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     seeds = test_seeds(cfg.eval_tasks)
     curve: dict[str, list] = {"episode": [], "success_rate": [], "lost_rate": [], "collision_rate": []}
     best: dict = {"validation_success": -1.0, "episode": None, "test_success": None}
-    best_weights: list[bytes] = []  # the kept network, serialised (empty until the first evaluation)
+    best_weights: bytes | None = None  # the kept network, serialised
     schedule = EpisodeSchedule(epsilon_decay=cfg.epsilon_decay, epsilon_min=cfg.epsilon_min,
                                target_update_episodes=cfg.target_update_episodes,
                                max_episodes=cfg.episodes)
@@ -286,7 +286,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         curve = saved["curve"]
         best = saved.get("best", best)
         if (ckpt / "best.pt").is_file():
-            best_weights.append((ckpt / "best.pt").read_bytes())
+            best_weights = (ckpt / "best.pt").read_bytes()
     else:
         model = make_model(cfg, env)
 
@@ -294,6 +294,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
                        initial=schedule.episodes, unit="ep")
 
     def evaluate_now(episodes: int) -> None:
+        nonlocal best_weights
         network = q_network(74, cfg.hidden, 5)
         network.load_state_dict(model.q_net.q_net.state_dict())
         result = evaluate(greedy(network), eval_config, seeds)
@@ -306,7 +307,9 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
             curve.setdefault("validation_success_rate", []).append(score)
             if score > best["validation_success"]:
                 best.update(validation_success=score, episode=episodes, test_success=result.success_rate)
-                best_weights[:] = [_weights_bytes(network)]
+                buffer = io.BytesIO()
+                torch.save(_weights(network), buffer)
+                best_weights = buffer.getvalue()
         bar.set_postfix(success=f"{result.success_rate:.2f}", eps=f"{schedule.epsilon:.2f}")
 
     def checkpoint(episodes: int) -> None:
@@ -315,8 +318,8 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         with atomic.atomic_directory(ckpt) as tmp:
             model.save(tmp / "model.zip")
             model.save_replay_buffer(tmp / "replay.pkl")
-            if best_weights:
-                (tmp / "best.pt").write_bytes(best_weights[0])
+            if best_weights is not None:
+                (tmp / "best.pt").write_bytes(best_weights)
             atomic.write_json(tmp / "schedule.json", {"schedule": schedule.state(), "curve": curve, "best": best})
 
     schedule.hooks = [(1, lambda _e: bar.update(1)), (cfg.eval_every, evaluate_now),
@@ -328,11 +331,11 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     if not curve["episode"] or curve["episode"][-1] != schedule.episodes:
         evaluate_now(schedule.episodes)
 
-    weights = {k: v.detach().clone().float() for k, v in model.q_net.q_net.state_dict().items()}
+    weights = _weights(model.q_net.q_net)
     final_success = curve["success_rate"][-1]
     selection = {}
     if cfg.validation_tasks:
-        weights = torch.load(io.BytesIO(best_weights[0]), weights_only=True)
+        weights = torch.load(io.BytesIO(best_weights), weights_only=True)
         final_success = best["test_success"]
         selection = {"selected_episode": best["episode"], "selected_validation_success": best["validation_success"]}
     returns = np.asarray(schedule.episode_returns, dtype=np.float32)
@@ -345,10 +348,9 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     )
 
 
-def _weights_bytes(network: nn.Module) -> bytes:
-    buffer = io.BytesIO()
-    torch.save({k: v.detach().clone().float() for k, v in network.state_dict().items()}, buffer)
-    return buffer.getvalue()
+def _weights(network: nn.Module) -> dict[str, torch.Tensor]:
+    """A detached float32 copy of ``network``'s weights (what an artifact stores)."""
+    return {k: v.detach().clone().float() for k, v in network.state_dict().items()}
 
 
 def load_network(state: dict, hidden: Sequence[int] = (512, 512)) -> nn.Sequential:

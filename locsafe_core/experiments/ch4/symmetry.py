@@ -28,32 +28,25 @@ from stable_baselines3.common.buffers import NStepReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 
-def transform_observations(obs: np.ndarray, shift: np.ndarray, mirror: np.ndarray, n_sectors: int = 36) -> np.ndarray:
+def mirror_observations(obs: np.ndarray, mirror: np.ndarray, n_sectors: int = 36) -> np.ndarray:
     """Observations ``(B, 2 n + 2)`` of the world mirrored across the robot's
-    heading where ``mirror`` (``(B,)`` bools) is set, then turned by
-    ``shift`` sectors (``(B,)`` ints; 0 for the augmentation, see the module
-    docstring: a turn maps observations, not transitions).
+    heading where ``mirror`` (``(B,)`` bools) is set.
 
     Layout as :func:`~locsafe_core.envs.outdoor_nav.sector_observation` plus
     the goal: counts ``[0, n)``, nearest distances ``[n, 2n)``, goal distance,
-    goal bearing (radians, wrapped to ``[-pi, pi)``).
+    goal bearing (radians). Sector ``k`` becomes ``(n - k) % n`` and the
+    bearing changes sign.
     """
     obs = np.asarray(obs)
     n = n_sectors
     if obs.ndim != 2 or obs.shape[1] != 2 * n + 2:
         raise ValueError(f"expected observations of shape (B, {2 * n + 2}), got {obs.shape}")
-    shift, mirror = np.asarray(shift, dtype=int), np.asarray(mirror, dtype=bool)
-    k = np.arange(n)
-    # output sector j reads input sector (j - shift) (turn), itself mirrored: k -> (n - k) % n
-    source = (k[None, :] - shift[:, None]) % n
-    source = np.where(mirror[:, None], (n - source) % n, source)
-    rows = np.arange(len(obs))[:, None]
-    out = np.empty_like(obs)
-    out[:, :n] = obs[:, :n][rows, source]
-    out[:, n:2 * n] = obs[:, n:2 * n][rows, source]
-    out[:, 2 * n] = obs[:, 2 * n]
-    bearing = np.where(mirror, -obs[:, 2 * n + 1], obs[:, 2 * n + 1]) + shift * (2 * np.pi / n)
-    out[:, 2 * n + 1] = (bearing + np.pi) % (2 * np.pi) - np.pi
+    mirror = np.asarray(mirror, dtype=bool)
+    reflected = (n - np.arange(n)) % n
+    out = obs.copy()
+    out[mirror, :n] = obs[mirror][:, reflected]
+    out[mirror, n:2 * n] = obs[mirror][:, n + reflected]
+    out[mirror, 2 * n + 1] = -obs[mirror, 2 * n + 1]
     return out
 
 
@@ -76,11 +69,10 @@ class SymmetricReplayBuffer(NStepReplayBuffer):
     def _get_samples(self, batch_inds: np.ndarray, env=None) -> ReplayBufferSamples:
         s = super()._get_samples(batch_inds, env)
         mirror = np.random.random(len(batch_inds)) < 0.5
-        no_turn = np.zeros(len(batch_inds), dtype=int)
         n_actions = int(self.action_space.n)  # type: ignore[attr-defined]
 
         def mirrored(x: torch.Tensor) -> torch.Tensor:
-            return self.to_torch(transform_observations(x.cpu().numpy(), no_turn, mirror, self.n_sectors))
+            return self.to_torch(mirror_observations(x.cpu().numpy(), mirror, self.n_sectors))
 
         actions = self.to_torch(mirror_actions(s.actions.cpu().numpy(), mirror[:, None], n_actions))
         return s._replace(observations=mirrored(s.observations), next_observations=mirrored(s.next_observations),
