@@ -4,6 +4,12 @@ On the 2-core machines this project targets, one torch thread was faster than
 two for every stable-baselines3 run measured (the networks are small, so
 thread synchronisation costs more than it saves). ``LOCSAFE_TORCH_THREADS``
 overrides the default.
+
+Denormal floats are flushed to zero. Adam's second-moment estimates of
+rarely-active weights sink into the denormal range, where x86 arithmetic is
+several times slower: flushing cut the fused Adam step of the Chapter 4a DQN
+from about 1.6 to 0.35 ms (``python -m locsafe_core.benchmarks.dqn_update``). Such
+values are below 1e-38, so no result the book reports depends on them.
 """
 
 from __future__ import annotations
@@ -17,7 +23,8 @@ DEFAULT_TORCH_THREADS = 1
 
 
 def configure_torch(threads: int | None = None) -> int:
-    """Set torch's intra-op thread count; returns the value set.
+    """Set torch's intra-op thread count (and flush denormals, see the module
+    docstring); returns the thread count set.
 
     Called by every module of the library that imports torch, so a notebook
     never has to remember it.
@@ -30,6 +37,7 @@ def configure_torch(threads: int | None = None) -> int:
         raise ValueError(f"torch thread count must be >= 1, got {threads}")
     if torch.get_num_threads() != threads:
         torch.set_num_threads(threads)
+    torch.set_flush_denormal(True)
     return threads
 
 

@@ -5,8 +5,9 @@
 Builds the SB3 DQN that :func:`locsafe_core.experiments.ch4.outdoor.make_model`
 trains with (fused Adam), fills its replay buffer with random transitions of
 the outdoor task, and times ``model.train(1 step)``; then the same model
-with SB3's default per-tensor Adam, in the same run, as the reference. One
-torch thread, as in training.
+with SB3's default per-tensor Adam, in the same run, as the reference; and
+the training setting with denormal floats *not* flushed to zero (see
+:mod:`locsafe_core.runtime`). One torch thread, as in training.
 """
 
 from __future__ import annotations
@@ -43,14 +44,37 @@ def _median_update(fused: bool, updates: int, fill: int) -> float:
     return float(np.median(times))
 
 
+def _median_adam_step(updates: int, fill: int) -> float:
+    """The optimiser step alone, after ``updates`` training updates have let
+    Adam's second moments of rarely-active weights decay."""
+    model, cfg = _model(True, fill)
+    model.train(gradient_steps=updates, batch_size=cfg.batch_size)
+    times = []
+    for _ in range(updates):
+        start = time.perf_counter()
+        model.policy.optimizer.step()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
 def main(updates: int = 500, fill: int = 2_000) -> list[dict]:
     configure_torch()
     fused = _median_update(True, updates, fill)
     loop = _median_update(False, updates, fill)
+    flushed = _median_adam_step(updates, fill)
+    torch.set_flush_denormal(False)
+    try:
+        denormal = _median_adam_step(updates, fill)
+    finally:
+        configure_torch()
     rows = [
         {"case": "DQN update, batch 128, fused Adam (training setting)", "median_ms": fused * 1e3,
          "ratio_vs_reference": loop / fused},
         {"case": "DQN update, batch 128, per-tensor Adam (SB3 default)", "median_ms": loop * 1e3,
+         "ratio_vs_reference": 1.0},
+        {"case": "fused Adam step alone, denormals flushed (training setting)", "median_ms": flushed * 1e3,
+         "ratio_vs_reference": denormal / flushed},
+        {"case": "fused Adam step alone, denormals kept", "median_ms": denormal * 1e3,
          "ratio_vs_reference": 1.0},
     ]
     report("dqn_update", rows)

@@ -44,17 +44,29 @@ Modes (all on the same worlds and seeds):
   thesis's Fig 4.12). ``False``: the robot drives on (evaluation protocol 2,
   "consequences"), so we see where a lost robot ends up.
 
-Control period: ``dt = 0.25 s`` (0.25 m per step at 1 m/s): short against the
-1 m obstacle radius and the 5 m sensing range, so neither collisions nor
-landmark sightings are skipped between steps.
+Control period: ``dt = 0.5 s`` (0.5 m per step at 1 m/s, turns of up to
+1 rad): short against the 5 m sensing range, so no landmark comes and goes
+unseen, and the collision test runs on every step's end point against 1 m
+discs. Why not shorter: the difference between two actions' Q values shrinks
+in proportion to the control period (one step of a different turn rate
+changes little that the next steps cannot undo; Tallec et al., ICML 2019,
+"Making deep Q-learning methods robust to time discretization"), while the
+network's error in them does not. At 0.25 s our agents dithered: near an
+obstacle the greedy action flipped between hard left and hard right on
+consecutive steps, the robot drove on straight between them and hit it; that
+was where most collisions of the ground-truth agent A happened (issue 4's
+notes), and at 0.5 s the same training got clearly further.
 
-Odometry noise ``control_noise_std = (0.1 m/s, 0.2 rad/s)`` on the executed
-velocities: the turn-rate noise makes the heading of a dead-reckoned robot
-wander by about 0.3 rad over a 10 m blind crossing, so a robot that loses its
-landmarks in a yard ends metres away from where it believes it is (the
-mechanism of Fig 4.10; the Chapter 4 pages measure it). Issue 4's notes
-record why not less: at 0.1 rad/s a blind crossing mostly still ended within
-the success radius, and losing the landmarks cost little.
+Odometry noise ``control_noise_std = (0.0707 m/s, 0.1414 rad/s)`` on the
+executed velocities, drawn afresh every control period: the turn-rate noise
+makes the heading of a dead-reckoned robot wander by about 0.3 rad over a
+10 m blind crossing (the std grows as ``sigma * sqrt(dt * t)``), so a robot
+that loses its landmarks in a yard ends metres away from where it believes it
+is (the mechanism of Fig 4.10; the Chapter 4 pages measure it). These are
+0.1 and 0.2 scaled by ``sqrt(0.25 / 0.5)``: the same drift per second as 0.1 m/s
+and 0.2 rad/s at a 0.25 s period. Issue 4's notes record why not less: at
+half that drift a blind crossing mostly still ended within the success
+radius, and losing the landmarks cost little.
 
 Why ``min_landmarks = 1`` (lost when no landmark is in range): that is the
 moment the mechanism of thesis Section 4.2.2 sets in. With nothing observed,
@@ -87,8 +99,8 @@ class OutdoorNavConfig:
 
     linear_velocity: float = 1.0  # m/s, constant (Section 4.3.1)
     angular_velocities: tuple[float, ...] = (-2.0, -1.0, 0.0, 1.0, 2.0)  # rad/s
-    dt: float = 0.25  # s, control period (our choice, see module docstring)
-    control_noise_std: tuple[float, float] = (0.1, 0.2)  # executed (v m/s, omega rad/s) error (docstring)
+    dt: float = 0.5  # s, control period (our choice, see module docstring)
+    control_noise_std: tuple[float, float] = (0.0707, 0.1414)  # executed (v m/s, omega rad/s) error (docstring)
     measurement_noise_std: tuple[float, float] = (0.1, float(np.deg2rad(2.0)))  # (m, rad)
     sensing_range: float = 5.0  # m, full 360 degrees
     n_sectors: int = 36  # 10 degrees each
@@ -100,7 +112,7 @@ class OutdoorNavConfig:
     r_collision: float = -300.0
     r_goal: float = 600.0
     distance_factor: float = 10.0  # f
-    max_steps: int = 300  # 75 s at dt = 0.25 s
+    max_steps: int = 150  # 75 s at dt = 0.5 s
     localisation: Literal["fastslam", "ground_truth"] = "fastslam"
     lost_terminates: bool = True
     world_size: float = 30.0

@@ -9,8 +9,9 @@ import numpy as np
 
 
 def plot_mean_band(ax: plt.Axes, x: Sequence[float], runs: np.ndarray, *, label: str,
-                   color: str | None = None, band: str = "std", log_y: bool = False) -> None:
-    """Plot the mean of ``runs`` (shape ``(n_seeds, len(x))``) with a band.
+                   color: str | None = None, band: str = "std", log_y: bool = False):
+    """Plot the mean of ``runs`` (shape ``(n_seeds, len(x))``) with a band;
+    returns the mean's line (so callers can match its colour).
 
     ``band``: ``"std"`` (mean ± one standard deviation over seeds),
     ``"minmax"`` (range over seeds) or ``"none"``. The label carries the
@@ -33,6 +34,7 @@ def plot_mean_band(ax: plt.Axes, x: Sequence[float], runs: np.ndarray, *, label:
         ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
     if log_y:
         ax.set_yscale("log")
+    return line
 
 
 def learning_curves(x: Sequence[float], curves: Mapping[str, np.ndarray], *, xlabel: str,

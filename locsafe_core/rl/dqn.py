@@ -106,6 +106,21 @@ def td_target(reward: torch.Tensor, next_q_target: torch.Tensor, terminated: tor
     return reward + gamma * (1.0 - terminated.float()) * next_q_target.max(dim=1).values
 
 
+def double_td_target(reward: torch.Tensor, next_q_online: torch.Tensor, next_q_target: torch.Tensor,
+                     terminated: torch.Tensor, discount: torch.Tensor | float) -> torch.Tensor:
+    """Double DQN's target (van Hasselt et al., 2016): the *online* network
+    picks the next action, the *target* network values it,
+    ``y = r + discount * Q(s', argmax_a' Q(s', a'; theta); theta^-)``.
+
+    :func:`td_target` lets one network both pick and value the maximum, so
+    noise in the estimates biases ``y`` upwards; splitting the two roles
+    removes that bias. Shapes as in :func:`td_target`; ``discount`` may be a
+    ``(B,)`` tensor (n-step returns, where it is ``gamma ** n``).
+    """
+    best = next_q_online.argmax(dim=1, keepdim=True)
+    return reward + discount * (1.0 - terminated.float()) * next_q_target.gather(1, best).squeeze(1)
+
+
 def dqn_loss(q_net: QNetwork, target_net: QNetwork, batch: Batch, gamma: float,
              loss: str = "huber") -> torch.Tensor:
     """Eq 3.24 on a sampled minibatch: mean over the batch of

@@ -12,7 +12,8 @@ from locsafe_core.envs.outdoor_nav import (OutdoorNavConfig, OutdoorNavEnv, rela
                                            sector_observation)
 from locsafe_core.sim.outdoor_world import OutdoorWorld
 
-NOISELESS = dict(control_noise_std=(0.0, 0.0), measurement_noise_std=(1e-6, 1e-6))
+#: The constructed situations below are laid out for 0.25 m steps.
+NOISELESS = dict(control_noise_std=(0.0, 0.0), measurement_noise_std=(1e-6, 1e-6), dt=0.25)
 
 
 def _world(landmarks, start, goal):

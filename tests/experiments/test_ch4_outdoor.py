@@ -76,11 +76,13 @@ def test_smoke_training_trains_loads_and_targets_copy():
         assert torch.equal(p, q)
 
 
-@pytest.mark.parametrize("options", [{}, {"symmetry_augmentation": True}, {"validation_tasks": 2}])
+@pytest.mark.parametrize("options", [{}, {"symmetry_augmentation": True}, {"validation_tasks": 2},
+                                     {"double_q": True}])
 def test_training_resumes_from_checkpoint(monkeypatch, options):
     """A run interrupted after its first checkpoint continues from it (with
-    the symmetric replay buffer, whose class must survive the checkpoint, and
-    with the validation choice, whose kept network must)."""
+    the symmetric replay buffer and with Double DQN, whose classes must
+    survive the checkpoint, and with the validation choice, whose kept
+    network must)."""
     from locsafe_core.rl import episode_schedule
 
     calls = {"n": 0}
@@ -100,6 +102,7 @@ def test_training_resumes_from_checkpoint(monkeypatch, options):
     res = train_or_load(outdoor.AGENT_A, "smoke", **options)
     assert res.provenance["resumed_from_checkpoint"] is True
     assert res.config.symmetry_augmentation is options.get("symmetry_augmentation", False)
+    assert res.config.double_q is options.get("double_q", False)
     if options.get("validation_tasks"):
         curve = res.metrics["curve"]
         kept = res.metrics["selected_episode"]
@@ -141,7 +144,7 @@ def test_dqn_update_benchmark_runs(monkeypatch, tmp_path):
 
     monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path))
     rows = dqn_update.main(updates=3, fill=300)
-    assert [r["ratio_vs_reference"] > 0 for r in rows] == [True, True]
+    assert len(rows) == 4 and all(r["ratio_vs_reference"] > 0 for r in rows)
 
 
 def test_turning_before_end_measures_spinning():
@@ -152,3 +155,14 @@ def test_turning_before_end_measures_spinning():
     straight = EpisodeRecord(true_path=[np.array([0.25 * k, 0.0, 0.0]) for k in range(20)])
     assert turning_before_end(spin) == pytest.approx(4.0)
     assert turning_before_end(straight) == 0.0
+
+
+def test_success_curve_marks_each_seeds_kept_network():
+    from locsafe_core.experiments.ch4 import outdoor_figures
+
+    runs = [{"episode": [0, 2, 4], "success_rate": [0.0, 0.6, 0.4]},
+            {"episode": [0, 2, 4], "success_rate": [0.1, 0.3, 0.5]}]
+    fig = outdoor_figures.success_curve_figure({"C: test": runs}, 0.8, "smoke", kept={"C: test": [2, None]})
+    markers = [ln for ln in fig.axes[0].lines if ln.get_marker() == "o"]
+    assert len(markers) == 1
+    assert list(markers[0].get_xdata()) == [2] and list(markers[0].get_ydata()) == [0.6]

@@ -150,3 +150,31 @@ def test_committed_paper_artifact_reproduces_its_evaluation(name, monkeypatch):
         returns = dqn_exp.reevaluate(result, i)  # greedy and seeded: deterministic
         assert np.array_equal(returns.astype(np.float32), result.state["returns"][i, -1].numpy())
         assert returns.mean() == pytest.approx(recorded, rel=1e-6)
+
+
+def test_double_target_lets_the_online_network_pick_and_the_target_value():
+    from locsafe_core.rl.dqn import double_td_target
+
+    reward = torch.tensor([1.0, 2.0])
+    online = torch.tensor([[0.0, 5.0, 1.0], [3.0, 0.0, 0.0]])  # picks actions 1 and 0
+    target = torch.tensor([[9.0, 2.0, 0.0], [1.0, 7.0, 0.0]])  # max would be 9 and 7
+    y = double_td_target(reward, online, target, torch.tensor([False, True]), torch.tensor([0.5, 0.5]))
+    assert torch.allclose(y, torch.tensor([1.0 + 0.5 * 2.0, 2.0]))  # the second ends: no bootstrap
+
+
+def test_double_dqn_trains_saves_and_loads_as_itself(tmp_path):
+    import gymnasium as gym
+
+    from locsafe_core.rl.double_dqn import DoubleDQN
+
+    model = DoubleDQN("MlpPolicy", gym.make("CartPole-v1"), learning_starts=50, buffer_size=1_000,
+                      n_steps=3, seed=0, device="cpu")
+    before = [p.detach().clone() for p in model.q_net.parameters()]
+    model.learn(200)
+    assert model._n_updates > 0
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.q_net.parameters()))
+    model.save(tmp_path / "m.zip")
+    again = DoubleDQN.load(tmp_path / "m.zip", device="cpu")
+    assert type(again) is DoubleDQN
+    obs = np.zeros((1, 4), np.float32)
+    assert np.array_equal(again.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])

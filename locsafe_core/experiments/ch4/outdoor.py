@@ -215,6 +215,9 @@ class TrainConfig:
     #: evaluation points (early stopping; ours), instead of the last one; 0
     #: keeps the last. The test curve of Fig 4.12 is unchanged.
     validation_tasks: int = field(default=0, metadata=LATER_OPTION)
+    #: Double DQN's target (ours; :mod:`locsafe_core.rl.double_dqn`) instead of
+    #: Eq 4.3's max over the target network.
+    double_q: bool = field(default=False, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -224,17 +227,24 @@ class TrainConfig:
             object.__setattr__(self, "env", training_env_config(self.agent))
 
 
-def make_model(cfg: TrainConfig, env):
-    """The SB3 DQN of Table 4.1 / Fig 4.8 for ``cfg`` on ``env``."""
+def dqn_class(cfg: TrainConfig) -> type:
+    """SB3's DQN, or its Double DQN variant when ``cfg.double_q``."""
     from stable_baselines3 import DQN
 
+    from ...rl.double_dqn import DoubleDQN
+
+    return DoubleDQN if cfg.double_q else DQN
+
+
+def make_model(cfg: TrainConfig, env):
+    """The SB3 DQN of Table 4.1 / Fig 4.8 for ``cfg`` on ``env``."""
     replay = {}
     if cfg.symmetry_augmentation:
         from .symmetry import SymmetricReplayBuffer
 
         replay = dict(replay_buffer_class=SymmetricReplayBuffer,
                       replay_buffer_kwargs=dict(n_steps=cfg.n_steps, gamma=cfg.gamma, n_sectors=cfg.env.n_sectors))
-    return DQN(
+    return dqn_class(cfg)(
         "MlpPolicy", env, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
         buffer_size=cfg.replay_buffer, learning_starts=cfg.learning_starts,
         batch_size=cfg.batch_size, train_freq=1, gradient_steps=cfg.gradient_steps,
@@ -255,7 +265,6 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     With ``cfg.validation_tasks``, also scores each evaluated network on that
     many validation tasks and returns the best of them, not the last, with
     its test success rate as ``final_success_rate`` (early stopping)."""
-    from stable_baselines3 import DQN
     from stable_baselines3.common.monitor import Monitor
 
     from ...rl.episode_schedule import EpisodeSchedule
@@ -279,7 +288,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     ckpt = ctx.checkpoint_dir
     resumed = (ckpt / "schedule.json").is_file()
     if resumed:
-        model = DQN.load(ckpt / "model.zip", env=env, device="cpu")
+        model = dqn_class(cfg).load(ckpt / "model.zip", env=env, device="cpu")
         model.load_replay_buffer(ckpt / "replay.pkl")
         saved = json.loads((ckpt / "schedule.json").read_text())
         schedule.load_state(saved["schedule"])
@@ -407,7 +416,11 @@ def rates_table(results: dict[tuple[str, str, str], list[Evaluation]]) -> list[d
     return rows
 
 
-_BASE = dict(eval_tasks=100)
+#: Paper and ci keep the network best on validation tasks (early stopping:
+#: the test curves of Fig 4.12 swing by about 0.1 between evaluation points,
+#: so the last network is a noisy pick) and take two gradient steps per
+#: control period (ours; issue 4's notes give the runs behind both).
+_BASE = dict(eval_tasks=100, validation_tasks=100, gradient_steps=2)
 #: Bumped whenever the world generator or the task's code changes what an
 #: agent is trained on (the config hash covers only the config's numbers).
 WORLDS_VERSION = 4
@@ -417,7 +430,7 @@ AGENT_A = Experiment(
         smoke=TrainConfig("A", episodes=4, eval_every=2, eval_tasks=3, learning_starts=50,
                           replay_buffer=5_000, checkpoint_every=2),
         ci=TrainConfig("A", episodes=300, eval_every=100, eval_tasks=20, epsilon_decay=0.99,
-                       replay_buffer=100_000, batch_size=64),
+                       replay_buffer=100_000, batch_size=64, validation_tasks=20, gradient_steps=2),
         paper=TrainConfig("A", episodes=3000, eval_every=250, **_BASE),
     ),
     train, version=WORLDS_VERSION, description="agent A: DQN trained with the ground-truth pose, no r_lost",

@@ -176,6 +176,12 @@ def table_4_1_rows(cfg: outdoor.TrainConfig) -> list[dict]:
         {"parameter": "n-step return", "value": cfg.n_steps, "source": "ours (Eq 4.3: 1)"},
         {"parameter": "gradient steps per env step", "value": cfg.gradient_steps, "source": "ours"},
         {"parameter": "reward scale seen by the learner", "value": cfg.reward_scale, "source": "ours"},
+        {"parameter": "TD target",
+         "value": "Double DQN" if cfg.double_q else "max over the target network",
+         "source": "ours" if cfg.double_q else "Eq 4.3"},
+        {"parameter": "network kept",
+         "value": f"best on {cfg.validation_tasks} validation tasks" if cfg.validation_tasks else "the last",
+         "source": "ours"},
         {"parameter": "training episodes", "value": cfg.episodes, "source": "ours (thesis: 3000+)"},
     ]
 
@@ -193,14 +199,23 @@ def network_figure(network) -> plt.Figure:
                         output_label="Q(s, a) for 5 turn rates")
 
 
-def success_curve_figure(curves: dict[str, list[dict]], thesis_rate: float | None, budget: str):
+def success_curve_figure(curves: dict[str, list[dict]], thesis_rate: float | None, budget: str,
+                         kept: dict[str, list] | None = None):
     """Fig 4.12: success rate on the test tasks vs training episode, mean and
-    spread over seeds, per agent; the thesis's final rate as a dotted line."""
+    spread over seeds, per agent; the thesis's final rate as a dotted line.
+    ``kept``: per agent, the episode of each seed's kept network (``None`` for
+    the last), drawn as markers on that seed's curve."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for label, runs in curves.items():
         x = runs[0]["episode"]
         ys = np.array([r["success_rate"] for r in runs])
-        plot_mean_band(ax, x, ys, label=label)
+        line = plot_mean_band(ax, x, ys, label=label)
+        episodes = (kept or {}).get(label) or []
+        points = [(e, r["success_rate"][r["episode"].index(e)]) for e, r in zip(episodes, runs)
+                  if e is not None and e in r["episode"]]
+        if points:
+            ax.plot(*zip(*points), ls="none", marker="o", mfc="none", ms=8, color=line.get_color(),
+                    label=f"{label.split(':')[0]}: kept network of each seed")
     if thesis_rate is not None:
         ax.axhline(thesis_rate, color="0.3", ls=":", lw=1.2, label=f"thesis, after 3000 episodes ({thesis_rate:.2f})")
     ax.set_xlabel("training episode")
@@ -221,7 +236,7 @@ def pose_errors(record) -> np.ndarray:
 
 def turning_before_end(record, steps: int = 8) -> float:
     """Total absolute heading change (rad) over an episode's last ``steps``
-    steps: about 4 rad means the robot was spinning at the full 2 rad/s."""
+    steps: ``steps * dt * 2`` rad means the robot was spinning at the full 2 rad/s."""
     heading = np.unwrap(np.asarray(record.true_path)[-(steps + 1):, 2])
     return float(np.abs(np.diff(heading)).sum())
 
