@@ -27,14 +27,12 @@ class DoubleDQN(DQN):
         for _ in range(gradient_steps):
             batch = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
             discount = batch.discounts if batch.discounts is not None else self.gamma
-            q_all = self.q_net(torch.cat([batch.observations, batch.next_observations]))
-            q_now, q_next_online = q_all[:batch_size], q_all[batch_size:].detach()
             with torch.no_grad():
-                target = double_td_target(batch.rewards.flatten(), q_next_online,
+                target = double_td_target(batch.rewards.flatten(), self.q_net(batch.next_observations),
                                           self.q_net_target(batch.next_observations),
                                           batch.dones.flatten(),
                                           discount.flatten() if torch.is_tensor(discount) else discount)
-            q_taken = q_now.gather(1, batch.actions.long()).squeeze(1)
+            q_taken = self.q_net(batch.observations).gather(1, batch.actions.long()).squeeze(1)
             loss = F.smooth_l1_loss(q_taken, target)
             losses.append(loss.item())
             self.policy.optimizer.zero_grad()
