@@ -54,7 +54,7 @@ changes little that the next steps cannot undo; Tallec et al., ICML 2019,
 network's error in them does not. At 0.25 s our agents dithered: near an
 obstacle the greedy action flipped between hard left and hard right on
 consecutive steps, the robot drove on straight between them and hit it; that
-was where most collisions of the ground-truth agent A happened (issue 4's
+was how many collisions of the ground-truth agent A happened (issue 4's
 notes), and at 0.5 s the same training got clearly further.
 
 Odometry noise ``control_noise_std = (0.0707 m/s, 0.1414 rad/s)`` on the
