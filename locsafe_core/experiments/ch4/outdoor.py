@@ -280,8 +280,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     eval_config = cfg.env
     seeds = test_seeds(cfg.eval_tasks)
     curve: dict[str, list] = {"episode": [], "success_rate": [], "lost_rate": [], "collision_rate": []}
-    best: dict = {"validation_success": -1.0, "episode": None, "test_success": None}
-    best_weights: bytes | None = None  # the kept network, serialised
+    kept_weights: bytes | None = None  # the network best on validation so far, serialised
     schedule = EpisodeSchedule(epsilon_decay=cfg.epsilon_decay, epsilon_min=cfg.epsilon_min,
                                target_update_episodes=cfg.target_update_episodes,
                                max_episodes=cfg.episodes)
@@ -293,9 +292,8 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         saved = json.loads((ckpt / "schedule.json").read_text())
         schedule.load_state(saved["schedule"])
         curve = saved["curve"]
-        best = saved.get("best", best)
         if (ckpt / "best.pt").is_file():
-            best_weights = (ckpt / "best.pt").read_bytes()
+            kept_weights = (ckpt / "best.pt").read_bytes()
     else:
         model = make_model(cfg, env)
 
@@ -303,7 +301,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
                        initial=schedule.episodes, unit="ep")
 
     def evaluate_now(episodes: int) -> None:
-        nonlocal best_weights
+        nonlocal kept_weights
         network = q_network(74, cfg.hidden, 5)
         network.load_state_dict(model.q_net.q_net.state_dict())
         result = evaluate(greedy(network), eval_config, seeds)
@@ -313,12 +311,12 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         curve["collision_rate"].append(result.rate("collision"))
         if cfg.validation_tasks:
             score = evaluate(greedy(network), eval_config, validation_seeds(cfg.validation_tasks)).success_rate
-            curve.setdefault("validation_success_rate", []).append(score)
-            if score > best["validation_success"]:
-                best.update(validation_success=score, episode=episodes, test_success=result.success_rate)
+            scores = curve.setdefault("validation_success_rate", [])
+            if not scores or score > max(scores):  # ties keep the earlier network
                 buffer = io.BytesIO()
                 torch.save(_weights(network), buffer)
-                best_weights = buffer.getvalue()
+                kept_weights = buffer.getvalue()
+            scores.append(score)
         bar.set_postfix(success=f"{result.success_rate:.2f}", eps=f"{schedule.epsilon:.2f}")
 
     def checkpoint(episodes: int) -> None:
@@ -327,9 +325,9 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         with atomic.atomic_directory(ckpt) as tmp:
             model.save(tmp / "model.zip")
             model.save_replay_buffer(tmp / "replay.pkl")
-            if best_weights is not None:
-                (tmp / "best.pt").write_bytes(best_weights)
-            atomic.write_json(tmp / "schedule.json", {"schedule": schedule.state(), "curve": curve, "best": best})
+            if kept_weights is not None:
+                (tmp / "best.pt").write_bytes(kept_weights)
+            atomic.write_json(tmp / "schedule.json", {"schedule": schedule.state(), "curve": curve})
 
     schedule.hooks = [(1, lambda _e: bar.update(1)), (cfg.eval_every, evaluate_now),
                       (cfg.checkpoint_every, checkpoint)]
@@ -344,9 +342,11 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     final_success = curve["success_rate"][-1]
     selection = {}
     if cfg.validation_tasks:
-        weights = torch.load(io.BytesIO(best_weights), weights_only=True)
-        final_success = best["test_success"]
-        selection = {"selected_episode": best["episode"], "selected_validation_success": best["validation_success"]}
+        i = int(np.argmax(curve["validation_success_rate"]))  # the first best, as kept above
+        weights = torch.load(io.BytesIO(kept_weights), weights_only=True)
+        final_success = curve["success_rate"][i]
+        selection = {"selected_episode": curve["episode"][i],
+                     "selected_validation_success": curve["validation_success_rate"][i]}
     returns = np.asarray(schedule.episode_returns, dtype=np.float32)
     return Artifact(
         state={"q_network": weights, "episode_returns": torch.from_numpy(returns)},
@@ -416,10 +416,10 @@ def rates_table(results: dict[tuple[str, str, str], list[Evaluation]]) -> list[d
     return rows
 
 
-#: Paper and ci keep the network best on validation tasks (early stopping:
-#: the test curves of Fig 4.12 swing by about 0.1 between evaluation points,
-#: so the last network is a noisy pick) and take two gradient steps per
-#: control period (ours; issue 4's notes give the runs behind both).
+#: Paper (and ci, at its own scale) keeps the network best on validation
+#: tasks (early stopping: the test curves of Fig 4.12 swing between
+#: evaluation points, so the last network is a noisy pick) and takes two
+#: gradient steps per control period (ours; issue 4's notes give the runs).
 _BASE = dict(eval_tasks=100, validation_tasks=100, gradient_steps=2)
 #: Bumped whenever the world generator or the task's code changes what an
 #: agent is trained on (the config hash covers only the config's numbers).
