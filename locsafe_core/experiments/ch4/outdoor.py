@@ -417,8 +417,8 @@ def rates_table(results: dict[tuple[str, str, str], list[Evaluation]]) -> list[d
 
 
 #: Paper (and ci, at its own scale) keeps the network best on validation
-#: tasks (early stopping: the test curves of Fig 4.12 swing between
-#: evaluation points, so the last network is a noisy pick) and takes two
+#: tasks (early stopping: the test curves of Fig 4.12 move up and down
+#: between evaluation points, so the last network is a noisy pick) and takes two
 #: gradient steps per control period (ours; issue 4's notes give the runs).
 _BASE = dict(eval_tasks=100, validation_tasks=100, gradient_steps=2)
 #: Bumped whenever the world generator or the task's code changes what an
