@@ -8,6 +8,7 @@ is random, so a deterministic policy gets the same returns every time.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
@@ -16,6 +17,23 @@ import numpy as np
 
 #: ``(n, obs_dim)`` observations -> ``(n,)`` actions.
 BatchPolicy = Callable[[np.ndarray], np.ndarray]
+
+
+class RecurrentBatchPolicy(ABC):
+    """A batch policy with a memory per episode (e.g. an LSTM's state).
+
+    :func:`run_episodes` calls :meth:`begin` once with the number of episodes,
+    then :meth:`act` every step with the live episodes' observations and
+    their indices in ``0..n-1``, so the policy can keep each one's memory.
+    """
+
+    @abstractmethod
+    def begin(self, n: int) -> None:
+        """Forget everything: ``n`` new episodes start."""
+
+    @abstractmethod
+    def act(self, obs: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """``(len(idx), obs_dim)`` observations of episodes ``idx`` -> their actions."""
 
 
 @dataclass
@@ -28,13 +46,15 @@ class Episodes:
     final_infos: list[dict[str, Any]]
 
 
-def run_episodes(policy: BatchPolicy | Callable[[list[gym.Env]], np.ndarray], envs: Sequence[gym.Env],
+def run_episodes(policy: BatchPolicy | RecurrentBatchPolicy | Callable[[list[gym.Env]], np.ndarray],
+                 envs: Sequence[gym.Env],
                  seeds: Sequence[int], *, sees_envs: bool = False) -> Episodes:
     """Run one episode in each of ``envs`` (reset with the matching seed), all in lockstep.
 
     ``policy`` maps the ``(n_alive, obs_dim)`` batch of observations to
     ``n_alive`` actions; with ``sees_envs`` it is handed the list of live
     environments instead (a privileged reference that reads the simulator).
+    A :class:`RecurrentBatchPolicy` is also told which episodes are live.
     Episodes end at termination or truncation. The environments are left as
     their episodes ended (so callers can read their records).
     """
@@ -48,9 +68,15 @@ def run_episodes(policy: BatchPolicy | Callable[[list[gym.Env]], np.ndarray], en
     returns, lengths = np.zeros(n), np.zeros(n, dtype=int)
     final_infos: list[dict[str, Any]] = [{} for _ in range(n)]
     alive = np.ones(n, dtype=bool)
+    recurrent = isinstance(policy, RecurrentBatchPolicy)
+    if recurrent:
+        policy.begin(n)
     while alive.any():
         idx = np.flatnonzero(alive)
-        actions = np.asarray(policy([envs[i] for i in idx]) if sees_envs else policy(obs[idx]))
+        if recurrent:
+            actions = np.asarray(policy.act(obs[idx], idx))
+        else:
+            actions = np.asarray(policy([envs[i] for i in idx]) if sees_envs else policy(obs[idx]))
         if actions.shape[0] != len(idx):
             raise ValueError(f"policy returned {actions.shape[0]} actions for {len(idx)} episodes")
         for i, action in zip(idx, actions):

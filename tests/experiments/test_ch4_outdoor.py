@@ -76,33 +76,39 @@ def test_smoke_training_trains_loads_and_targets_copy():
         assert torch.equal(p, q)
 
 
+LSTM = {"lstm_hidden": 8, "sequence_length": 4, "burn_in": 2}
+
+
 @pytest.mark.parametrize("options", [{}, {"symmetry_augmentation": True}, {"validation_tasks": 2},
-                                     {"double_q": True}])
+                                     {"double_q": True}, {**LSTM, "validation_tasks": 2}])
 def test_training_resumes_from_checkpoint(monkeypatch, options):
     """A run interrupted after its first checkpoint continues from it (with
-    the symmetric replay buffer and with Double DQN, whose classes must
-    survive the checkpoint, and with the validation choice, whose kept
-    network must)."""
+    the symmetric replay buffer, Double DQN and the recurrent learner, whose
+    classes and sequence replay must survive the checkpoint, and with the
+    validation choice, whose kept network must)."""
     from locsafe_core.rl import episode_schedule
 
     calls = {"n": 0}
 
-    real_on_step = episode_schedule.EpisodeSchedule._on_step
+    real_end = episode_schedule.EpisodeClock.end_episode
 
-    def interrupting(self):
-        keep = real_on_step(self)
+    def interrupting(self, episode_return):
+        real_end(self, episode_return)
         if self.episodes == 3 and calls["n"] == 0:  # after the checkpoint at episode 2
             calls["n"] += 1
             raise KeyboardInterrupt
-        return keep
 
-    monkeypatch.setattr(episode_schedule.EpisodeSchedule, "_on_step", interrupting)
+    monkeypatch.setattr(episode_schedule.EpisodeClock, "end_episode", interrupting)
     with pytest.raises(KeyboardInterrupt):
         train_or_load(outdoor.AGENT_A, "smoke", **options)
     res = train_or_load(outdoor.AGENT_A, "smoke", **options)
     assert res.provenance["resumed_from_checkpoint"] is True
     assert res.config.symmetry_augmentation is options.get("symmetry_augmentation", False)
     assert res.config.double_q is options.get("double_q", False)
+    if options.get("lstm_hidden"):
+        from locsafe_core.rl.recurrent_dqn import RecurrentQNetwork
+
+        assert isinstance(outdoor.load_network(res.state), RecurrentQNetwork)
     if options.get("validation_tasks"):
         curve = res.metrics["curve"]
         kept = res.metrics["selected_episode"]

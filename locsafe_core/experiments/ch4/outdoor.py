@@ -27,6 +27,7 @@ pass of the Q network per step. Two protocols:
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import io
 import json
@@ -43,7 +44,7 @@ from ...repro.artifacts import Artifact
 from ...repro.provenance import LATER_OPTION
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
-from ...rl.evaluation import run_episodes
+from ...rl.evaluation import RecurrentBatchPolicy, run_episodes
 from ...runtime import configure_torch, seed_everything
 from .route_oracle import PrivilegedPolicy, RouteFollower
 
@@ -73,8 +74,14 @@ def q_network(n_inputs: int = 74, hidden: Sequence[int] = (512, 512), n_actions:
     return nn.Sequential(*layers)
 
 
-def greedy(network: nn.Module) -> Callable[[np.ndarray], np.ndarray]:
-    """``(n, 74)`` observations -> ``(n,)`` greedy actions (argmax_a Q)."""
+def greedy(network: nn.Module):
+    """``(n, 74)`` observations -> ``(n,)`` greedy actions (argmax_a Q); for a
+    network with a memory, a :class:`~locsafe_core.rl.evaluation.RecurrentBatchPolicy`."""
+    from ...rl.recurrent_dqn import RecurrentGreedy, RecurrentQNetwork
+
+    if isinstance(network, RecurrentQNetwork):
+        return RecurrentGreedy(network)
+
     def act(obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
             return network(torch.as_tensor(obs, dtype=torch.float32)).argmax(dim=1).numpy()
@@ -155,7 +162,8 @@ def validation_seeds(n: int) -> np.ndarray:
     return VALIDATION_SEED_BASE + np.arange(n)
 
 
-def evaluate(policy: Callable[[np.ndarray], np.ndarray] | PrivilegedPolicy, config: OutdoorNavConfig,
+def evaluate(policy: Callable[[np.ndarray], np.ndarray] | RecurrentBatchPolicy | PrivilegedPolicy,
+             config: OutdoorNavConfig,
              seeds: Sequence[int], *, keep_records: bool = False) -> Evaluation:
     """Run one episode per seed, all in lockstep; the policy sees a batch per
     step (a :class:`~.route_oracle.PrivilegedPolicy` gets the live
@@ -218,6 +226,14 @@ class TrainConfig:
     #: Double DQN's target (ours; :mod:`locsafe_core.rl.double_dqn`) instead of
     #: Eq 4.3's max over the target network.
     double_q: bool = field(default=False, metadata=LATER_OPTION)
+    #: Width of the LSTM memory of Algorithm 1 line 1 (Section 4.2.1, Fig 4.6;
+    #: :mod:`locsafe_core.rl.recurrent_dqn`), trained from sequence replay; 0
+    #: gives Fig 4.8's memoryless network, trained by SB3. With a memory, a
+    #: minibatch holds ``batch_size`` trained steps in windows of
+    #: ``sequence_length``, each after up to ``burn_in`` warm-up steps.
+    lstm_hidden: int = field(default=0, metadata=LATER_OPTION)
+    sequence_length: int = field(default=8, metadata=LATER_OPTION)
+    burn_in: int = field(default=8, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -225,6 +241,22 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.env is None:
             object.__setattr__(self, "env", training_env_config(self.agent))
+        if self.lstm_hidden:
+            if self.double_q or self.symmetry_augmentation:
+                raise ValueError("lstm_hidden > 0 supports neither double_q nor symmetry_augmentation")
+            if self.batch_size % self.sequence_length:
+                raise ValueError(f"batch_size ({self.batch_size}) must be a multiple of "
+                                 f"sequence_length ({self.sequence_length})")
+
+    def recurrent_config(self):
+        """The :class:`~locsafe_core.rl.recurrent_dqn.RecurrentDQNConfig` of a run with a memory."""
+        from ...rl.recurrent_dqn import RecurrentDQNConfig
+
+        return RecurrentDQNConfig(
+            lstm_hidden=self.lstm_hidden, hidden=self.hidden, learning_rate=self.learning_rate,
+            gamma=self.gamma, n_steps=self.n_steps, batch_size=self.batch_size // self.sequence_length,
+            sequence_length=self.sequence_length, burn_in=self.burn_in, buffer_size=self.replay_buffer,
+            learning_starts=self.learning_starts, gradient_steps=self.gradient_steps)
 
 
 def dqn_class(cfg: TrainConfig) -> type:
@@ -257,6 +289,65 @@ def make_model(cfg: TrainConfig, env):
     )
 
 
+class _SB3Learner:
+    """Fig 4.8's network trained by SB3's DQN, with the per-episode schedules."""
+
+    def __init__(self, cfg: TrainConfig, env, clock: dict, resume_from=None):
+        from ...rl.episode_schedule import EpisodeSchedule
+
+        self.cfg = cfg
+        self.clock = EpisodeSchedule(**clock)
+        if resume_from is None:
+            self.model = make_model(cfg, env)
+        else:
+            self.model = dqn_class(cfg).load(resume_from / "model.zip", env=env, device="cpu")
+            self.model.load_replay_buffer(resume_from / "replay.pkl")
+
+    def network(self) -> nn.Module:
+        network = q_network(74, self.cfg.hidden, 5)
+        network.load_state_dict(self.model.q_net.q_net.state_dict())
+        return network
+
+    def save(self, directory) -> None:
+        self.model.save(directory / "model.zip")
+        self.model.save_replay_buffer(directory / "replay.pkl")
+
+    def learn(self, resumed: bool) -> None:
+        self.model.learn(total_timesteps=10**10, callback=self.clock, reset_num_timesteps=not resumed)
+
+    @property
+    def steps(self) -> int:
+        return int(self.model.num_timesteps)
+
+
+class _RecurrentLearner:
+    """The LSTM Q network of Algorithm 1 line 1, trained by :class:`~locsafe_core.rl.recurrent_dqn.RecurrentDQN`."""
+
+    def __init__(self, cfg: TrainConfig, env, clock: dict, resume_from=None):
+        from ...rl.episode_schedule import EpisodeClock
+        from ...rl.recurrent_dqn import RecurrentDQN
+
+        self.env, self.seed = env, cfg.seed
+        self.agent = (RecurrentDQN(74, 5, cfg.recurrent_config(), seed=cfg.seed) if resume_from is None
+                      else RecurrentDQN.load(resume_from))
+        self.clock = EpisodeClock(**clock, copy_target=self.agent.copy_target)
+
+    def network(self) -> nn.Module:
+        network = copy.deepcopy(self.agent.q_net)
+        network.eval()
+        return network
+
+    def save(self, directory) -> None:
+        self.agent.save(directory)
+
+    def learn(self, resumed: bool) -> None:
+        self.agent.learn(self.env, self.clock, seed=None if resumed else self.seed)
+
+    @property
+    def steps(self) -> int:
+        return self.agent.num_timesteps
+
+
 def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     """Train agent ``cfg.agent`` for ``cfg.episodes`` episodes, evaluating the
     greedy policy on ``cfg.eval_tasks`` test tasks every ``cfg.eval_every``
@@ -264,11 +355,8 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     schedule, curve) every ``cfg.checkpoint_every`` episodes, and resumes.
     With ``cfg.validation_tasks``, also scores each evaluated network on that
     many validation tasks and returns the best of them, not the last, with
-    its test success rate as ``final_success_rate`` (early stopping)."""
-    from stable_baselines3.common.monitor import Monitor
-
-    from ...rl.episode_schedule import EpisodeSchedule
-
+    its test success rate as ``final_success_rate`` (early stopping).
+    With ``cfg.lstm_hidden``, the Q network has an LSTM memory."""
     configure_torch()
     seed_everything(cfg.seed)
     env = OutdoorNavEnv(cfg.env)
@@ -276,34 +364,34 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         from gymnasium.wrappers import TransformReward
 
         env = TransformReward(env, lambda r: r * cfg.reward_scale)
-    env = Monitor(env)
     eval_config = cfg.env
     seeds = test_seeds(cfg.eval_tasks)
     curve: dict[str, list] = {"episode": [], "success_rate": [], "lost_rate": [], "collision_rate": []}
     kept_weights: bytes | None = None  # the network best on validation so far, serialised
-    schedule = EpisodeSchedule(epsilon_decay=cfg.epsilon_decay, epsilon_min=cfg.epsilon_min,
-                               target_update_episodes=cfg.target_update_episodes,
-                               max_episodes=cfg.episodes)
+    clock = dict(epsilon_decay=cfg.epsilon_decay, epsilon_min=cfg.epsilon_min,
+                 target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
     ckpt = ctx.checkpoint_dir
     resumed = (ckpt / "schedule.json").is_file()
+    if cfg.lstm_hidden:
+        learner = _RecurrentLearner(cfg, env, clock, ckpt if resumed else None)
+    else:
+        from stable_baselines3.common.monitor import Monitor
+
+        learner = _SB3Learner(cfg, Monitor(env), clock, ckpt if resumed else None)
+    schedule = learner.clock
     if resumed:
-        model = dqn_class(cfg).load(ckpt / "model.zip", env=env, device="cpu")
-        model.load_replay_buffer(ckpt / "replay.pkl")
         saved = json.loads((ckpt / "schedule.json").read_text())
         schedule.load_state(saved["schedule"])
         curve = saved["curve"]
         if (ckpt / "best.pt").is_file():
             kept_weights = (ckpt / "best.pt").read_bytes()
-    else:
-        model = make_model(cfg, env)
 
     bar = ctx.progress(total=cfg.episodes, desc=f"agent {cfg.agent} (seed {cfg.seed})",
                        initial=schedule.episodes, unit="ep")
 
     def evaluate_now(episodes: int) -> None:
         nonlocal kept_weights
-        network = q_network(74, cfg.hidden, 5)
-        network.load_state_dict(model.q_net.q_net.state_dict())
+        network = learner.network()
         result = evaluate(greedy(network), eval_config, seeds)
         curve["episode"].append(episodes)
         curve["success_rate"].append(result.success_rate)
@@ -323,8 +411,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
         if episodes >= cfg.episodes:
             return
         with atomic.atomic_directory(ckpt) as tmp:
-            model.save(tmp / "model.zip")
-            model.save_replay_buffer(tmp / "replay.pkl")
+            learner.save(tmp)
             if kept_weights is not None:
                 (tmp / "best.pt").write_bytes(kept_weights)
             atomic.write_json(tmp / "schedule.json", {"schedule": schedule.state(), "curve": curve})
@@ -333,12 +420,12 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
                       (cfg.checkpoint_every, checkpoint)]
     if not resumed:
         evaluate_now(0)
-    model.learn(total_timesteps=10**10, callback=schedule, reset_num_timesteps=not resumed)
+    learner.learn(resumed)
     bar.close()
     if not curve["episode"] or curve["episode"][-1] != schedule.episodes:
         evaluate_now(schedule.episodes)
 
-    weights = _weights(model.q_net.q_net)
+    weights = _weights(learner.network())
     final_success = curve["success_rate"][-1]
     selection = {}
     if cfg.validation_tasks:
@@ -351,7 +438,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     return Artifact(
         state={"q_network": weights, "episode_returns": torch.from_numpy(returns)},
         metrics={"curve": curve, "final_success_rate": final_success, **selection,
-                 "episodes": schedule.episodes, "steps": int(model.num_timesteps),
+                 "episodes": schedule.episodes, "steps": learner.steps,
                  "eval_tasks": cfg.eval_tasks, "test_seed_base": TEST_SEED_BASE},
         provenance={"resumed_from_checkpoint": resumed},
     )
@@ -362,10 +449,17 @@ def _weights(network: nn.Module) -> dict[str, torch.Tensor]:
     return {k: v.detach().clone().float() for k, v in network.state_dict().items()}
 
 
-def load_network(state: dict, hidden: Sequence[int] = (512, 512)) -> nn.Sequential:
-    """The trained Fig 4.8 network from an artifact's state."""
-    network = q_network(74, hidden, 5)
-    network.load_state_dict(state["q_network"])
+def load_network(state: dict, hidden: Sequence[int] = (512, 512)) -> nn.Module:
+    """The trained network from an artifact's state: Fig 4.8's, or the
+    recurrent one of Algorithm 1 line 1 when the state holds an LSTM (its
+    sizes are then read off the weights)."""
+    if any(k.startswith("lstm.") for k in state["q_network"]):
+        from ...rl.recurrent_dqn import RecurrentQNetwork
+
+        network = RecurrentQNetwork.from_state_dict(state["q_network"])
+    else:
+        network = q_network(74, hidden, 5)
+        network.load_state_dict(state["q_network"])
     network.eval()
     return network
 
