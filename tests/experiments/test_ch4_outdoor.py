@@ -80,7 +80,7 @@ LSTM = {"lstm_hidden": 8, "sequence_length": 4, "burn_in": 2}
 
 
 @pytest.mark.parametrize("options", [{}, {"symmetry_augmentation": True}, {"validation_tasks": 2},
-                                     {"double_q": True}, {**LSTM, "validation_tasks": 2}])
+                                     {"double_q": True}, {"loss": "mse"}, {**LSTM, "validation_tasks": 2}])
 def test_training_resumes_from_checkpoint(monkeypatch, options):
     """A run interrupted after its first checkpoint continues from it (with
     the symmetric replay buffer, Double DQN and the recurrent learner, whose

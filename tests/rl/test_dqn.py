@@ -162,19 +162,39 @@ def test_double_target_lets_the_online_network_pick_and_the_target_value():
     assert torch.allclose(y, torch.tensor([1.0 + 0.5 * 2.0, 2.0]))  # the second ends: no bootstrap
 
 
-def test_double_dqn_trains_saves_and_loads_as_itself(tmp_path):
+@pytest.mark.parametrize("options", [{"double_q": True}, {"loss": "mse"}])
+def test_dqn_variant_trains_saves_and_loads_as_itself(tmp_path, options):
     import gymnasium as gym
 
-    from locsafe_core.rl.double_dqn import DoubleDQN
+    from locsafe_core.rl.dqn_variants import VariantDQN
 
-    model = DoubleDQN("MlpPolicy", gym.make("CartPole-v1"), learning_starts=50, buffer_size=1_000,
-                      n_steps=3, seed=0, device="cpu")
+    model = VariantDQN("MlpPolicy", gym.make("CartPole-v1"), learning_starts=50, buffer_size=1_000,
+                       n_steps=3, seed=0, device="cpu", **options)
     before = [p.detach().clone() for p in model.q_net.parameters()]
     model.learn(200)
     assert model._n_updates > 0
     assert any(not torch.equal(a, b) for a, b in zip(before, model.q_net.parameters()))
     model.save(tmp_path / "m.zip")
-    again = DoubleDQN.load(tmp_path / "m.zip", device="cpu")
-    assert type(again) is DoubleDQN
+    again = VariantDQN.load(tmp_path / "m.zip", device="cpu")
+    assert type(again) is VariantDQN
+    assert (again.double_q, again.loss) == (options.get("double_q", False), options.get("loss", "huber"))
     obs = np.zeros((1, 4), np.float32)
     assert np.array_equal(again.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+
+
+def test_dqn_variant_with_no_change_steps_as_sb3s_dqn():
+    import gymnasium as gym
+    from stable_baselines3 import DQN
+
+    from locsafe_core.rl.dqn_variants import VariantDQN
+
+    def trained(cls):
+        model = cls("MlpPolicy", gym.make("CartPole-v1"), learning_starts=50, buffer_size=1_000,
+                    n_steps=3, seed=0, device="cpu")
+        model.learn(200)
+        return [p.detach() for p in model.q_net.parameters()]
+
+    for ours, sb3 in zip(trained(VariantDQN), trained(DQN)):
+        assert torch.allclose(ours, sb3, atol=1e-6)
+    with pytest.raises(ValueError, match="loss must be one of"):
+        VariantDQN("MlpPolicy", gym.make("CartPole-v1"), loss="l1")

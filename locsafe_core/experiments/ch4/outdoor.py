@@ -223,9 +223,12 @@ class TrainConfig:
     #: evaluation points (early stopping; ours), instead of the last one; 0
     #: keeps the last. The test curve of Fig 4.12 is unchanged.
     validation_tasks: int = field(default=0, metadata=LATER_OPTION)
-    #: Double DQN's target (ours; :mod:`locsafe_core.rl.double_dqn`) instead of
+    #: Double DQN's target (ours; :mod:`locsafe_core.rl.dqn_variants`) instead of
     #: Eq 4.3's max over the target network.
     double_q: bool = field(default=False, metadata=LATER_OPTION)
+    #: The loss of the TD error: SB3's ``"huber"`` or ``"mse"``, the square of
+    #: Eq 4.4 (:mod:`locsafe_core.rl.dqn_variants` says where they differ).
+    loss: str = field(default="huber", metadata=LATER_OPTION)
     #: Width of the LSTM memory of Algorithm 1 line 1 (Section 4.2.1, Fig 4.6;
     #: :mod:`locsafe_core.rl.recurrent_dqn`), trained from sequence replay; 0
     #: gives Fig 4.8's memoryless network, trained by SB3. With a memory, a
@@ -241,9 +244,12 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.env is None:
             object.__setattr__(self, "env", training_env_config(self.agent))
+        if self.loss not in ("huber", "mse"):
+            raise ValueError(f"loss must be 'huber' or 'mse', got {self.loss!r}")
         if self.lstm_hidden:
-            if self.double_q or self.symmetry_augmentation:
-                raise ValueError("lstm_hidden > 0 supports neither double_q nor symmetry_augmentation")
+            if self.double_q or self.symmetry_augmentation or self.loss != "huber":
+                raise ValueError("lstm_hidden > 0 supports neither double_q, symmetry_augmentation nor loss "
+                                 f"{self.loss!r}")
             if self.batch_size % self.sequence_length:
                 raise ValueError(f"batch_size ({self.batch_size}) must be a multiple of "
                                  f"sequence_length ({self.sequence_length})")
@@ -260,12 +266,19 @@ class TrainConfig:
 
 
 def dqn_class(cfg: TrainConfig) -> type:
-    """SB3's DQN, or its Double DQN variant when ``cfg.double_q``."""
+    """SB3's DQN, or :class:`~locsafe_core.rl.dqn_variants.VariantDQN` when
+    ``cfg`` changes its target or loss."""
     from stable_baselines3 import DQN
 
-    from ...rl.double_dqn import DoubleDQN
+    from ...rl.dqn_variants import VariantDQN
 
-    return DoubleDQN if cfg.double_q else DQN
+    return VariantDQN if _variant(cfg) else DQN
+
+
+def _variant(cfg: TrainConfig) -> dict:
+    """The :class:`~locsafe_core.rl.dqn_variants.VariantDQN` options ``cfg`` sets."""
+    return {k: v for k, v in (("double_q", cfg.double_q), ("loss", cfg.loss))
+            if v != TrainConfig.__dataclass_fields__[k].default}
 
 
 def make_model(cfg: TrainConfig, env):
@@ -285,7 +298,7 @@ def make_model(cfg: TrainConfig, env):
         # fused Adam: the same update rule; its step is several times faster on a CPU than
         # SB3's default per-tensor Adam (whole update: python -m locsafe_core.benchmarks.dqn_update)
         policy_kwargs=dict(net_arch=list(cfg.hidden), optimizer_kwargs=dict(fused=True)),
-        seed=cfg.seed, verbose=0, device="cpu",
+        seed=cfg.seed, verbose=0, device="cpu", **_variant(cfg),
     )
 
 

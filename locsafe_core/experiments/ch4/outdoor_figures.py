@@ -193,6 +193,41 @@ def table_4_1_numbers(cfg: outdoor.TrainConfig) -> dict:
             "target_update": f"every {cfg.target_update_episodes} episodes"}
 
 
+def memory_figure(network, steps: int = 3) -> plt.Figure:
+    """Fig 4.6 drawn from a :class:`~locsafe_core.rl.recurrent_dqn.RecurrentQNetwork`:
+    the LSTM unrolled over ``steps`` control periods, its state ``(h, c)``
+    passed on from step to step and ``[o_t, h_t]`` feeding the dense Q head."""
+    from ...plotting.diagrams import network_layers
+
+    widths = [w for _, w, _ in network_layers(network.head)]
+    n_in, n_mem = network.lstm.input_size, network.lstm.hidden_size
+    head = " -> ".join(str(w) for w in widths)
+
+    def at(offset: int) -> str:  # "t", "t-1", ...
+        return "t" if offset == 0 else f"t{offset:+d}"
+
+    first = 1 - steps
+    boxes = [Box("zero", "earlier steps", "h = c = 0 at\nthe episode start", (-5.0, 2.6), (3.0, 1.4), "#eeeeee")]
+    arrows = [Arrow("zero", "lstm0", rf"$h_{{{at(first - 1)}}}, c_{{{at(first - 1)}}}$", (0.5, 0), (-0.5, 0),
+                    label_offset=(0, 0.35))]
+    for k in range(steps):
+        x, now = 6.0 * k, k - steps + 1
+        o, h, h_before = rf"$o_{{{at(now)}}}$", rf"$h_{{{at(now)}}}$", rf"$h_{{{at(now - 1)}}}$"
+        boxes += [Box(f"obs{k}", f"observation {o}", f"{n_in} numbers", (x, 0), (3.4, 1.2), "#e3f1df"),
+                  Box(f"lstm{k}", "LSTM", f"{n_in} -> {n_mem}", (x, 2.6), (3.4, 1.2)),
+                  Box(f"head{k}", f"Q({o}, {h_before}, .)", f"dense {head}", (x, 5.4), (4.0, 1.2),
+                      "#f6ead4")]
+        arrows += [Arrow(f"obs{k}", f"lstm{k}", "", (0, 0.5), (0, -0.5)),
+                   Arrow(f"lstm{k}", f"head{k}", h, (0, 0.5), (0, -0.5), label_offset=(0.35, 0)),
+                   Arrow(f"obs{k}", f"head{k}", "", (-0.45, 0.5), (-0.45, -0.5), rad=-0.3)]
+        if k:
+            arrows.append(Arrow(f"lstm{k - 1}", f"lstm{k}", rf"$h_{{{at(now - 1)}}}, c_{{{at(now - 1)}}}$",
+                                (0.5, 0), (-0.5, 0), label_offset=(0, 0.35)))
+    return draw_block_diagram(boxes, arrows, figsize=(12, 5.2), margin=0.6,
+                              title=f"{type(network).__name__}: {sum(p.numel() for p in network.parameters()):,} "
+                                    "parameters, unrolled over control periods")
+
+
 def network_figure(network) -> plt.Figure:
     """Fig 4.8 drawn from the trained network's modules."""
     return draw_network(network, input_label="36 counts + 36 distances\n+ (d_g, beta)",

@@ -1,0 +1,67 @@
+"""stable-baselines3's DQN with the two choices that Algorithm 1 fixes differently.
+
+SB3's :class:`~stable_baselines3.DQN` bootstraps from ``max_a' Q(s', a'; theta^-)``
+(:func:`~locsafe_core.rl.dqn.td_target`, thesis Eq 4.3) and takes the Huber
+loss of the TD error. :class:`VariantDQN` can change either:
+
+- ``double_q``: Double DQN's target, :func:`~locsafe_core.rl.dqn.double_td_target`
+  (van Hasselt et al., 2016);
+- ``loss="mse"``: the square of thesis Eq 4.4, instead of SB3's Huber. The
+  two differ most where TD errors are large: Huber's gradient stops growing at
+  an error of 1, so a -300 collision that the network did not foresee pulls
+  on the weights no harder than a 1-point surprise about progress does.
+
+Everything else (replay, n-step returns, gradient clipping, exploration,
+saving and loading) is SB3's: a variant is saved, loaded and resumed like a
+DQN, and loads as its own class with its choices.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from stable_baselines3 import DQN
+
+from .dqn import double_td_target
+
+LOSSES = {"huber": F.smooth_l1_loss, "mse": F.mse_loss}
+
+
+class VariantDQN(DQN):
+    """:class:`stable_baselines3.DQN` with a choice of target and of loss (module docstring)."""
+
+    def __init__(self, *args, double_q: bool = False, loss: str = "huber", **kwargs):
+        if loss not in LOSSES:
+            raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {loss!r}")
+        self.double_q = bool(double_q)
+        self.loss = loss
+        super().__init__(*args, **kwargs)
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        loss_fn = LOSSES[self.loss]
+        losses = []
+        for _ in range(gradient_steps):
+            batch = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
+            discount = batch.discounts if batch.discounts is not None else self.gamma
+            discount = discount.flatten() if torch.is_tensor(discount) else discount
+            rewards, dones = batch.rewards.flatten(), batch.dones.flatten()
+            with torch.no_grad():
+                next_target = self.q_net_target(batch.next_observations)
+                if self.double_q:
+                    target = double_td_target(rewards, self.q_net(batch.next_observations), next_target,
+                                              dones, discount)
+                else:
+                    target = rewards + discount * (1.0 - dones) * next_target.max(dim=1).values
+            q_taken = self.q_net(batch.observations).gather(1, batch.actions.long()).squeeze(1)
+            loss = loss_fn(q_taken, target)
+            losses.append(loss.item())
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            self.policy.optimizer.step()
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/loss", float(np.mean(losses)))
