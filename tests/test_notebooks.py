@@ -24,7 +24,7 @@ NOTEBOOK_TIMEOUT_S = 600
 PENDING: dict[str, str] = {
     # Chapter 4b (indoor lidar navigation) has no issue yet; 4a is issue 4.
     **{i: "Chapter 4b (indoor), not filed yet" for i in (
-        "fig4.3", "fig4.4", "fig4.6", "fig4.13", "fig4.14", "fig4.15", "fig4.16", "fig4.17",
+        "fig4.3", "fig4.4", "fig4.13", "fig4.14", "fig4.15", "fig4.16", "fig4.17",
         "fig4.18", "fig4.19", "fig4.20", "fig4.21", "fig4.22")},
 }
 

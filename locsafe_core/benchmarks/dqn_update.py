@@ -7,7 +7,10 @@ trains with (fused Adam), fills its replay buffer with random transitions of
 the outdoor task, and times ``model.train(1 step)``; then the same model
 with SB3's default per-tensor Adam, in the same run, as the reference; and
 the training setting with denormal floats *not* flushed to zero (see
-:mod:`locsafe_core.runtime`). One torch thread, as in training.
+:mod:`locsafe_core.runtime`); and one update of the recurrent learner of
+Algorithm 1 line 1 (:mod:`locsafe_core.rl.recurrent_dqn`), at the size tried
+for agent C, against the fused Fig 4.8 update. One torch thread, as in
+training.
 """
 
 from __future__ import annotations
@@ -57,10 +60,33 @@ def _median_adam_step(updates: int, fill: int) -> float:
     return float(np.median(times))
 
 
+def _median_recurrent_update(updates: int, fill: int) -> float:
+    """The recurrent learner's update (LSTM 128, 24 windows of 8 trained steps
+    after up to 8 of burn-in: 192 trained steps) on a replay of random
+    episodes of the task's shapes."""
+    from ..rl.recurrent_dqn import RecurrentDQN
+
+    cfg = outdoor.TrainConfig("C", episodes=1, eval_every=1, eval_tasks=1, lstm_hidden=128, batch_size=192,
+                              replay_buffer=max(2 * fill, 1_000))
+    agent = RecurrentDQN(cfg.env.observation_size, len(cfg.env.angular_velocities), cfg.recurrent_config())
+    rng = np.random.default_rng(0)
+    for length in np.full(max(fill // 60, 1), 60):
+        agent.replay.add_episode(rng.random((length + 1, cfg.env.observation_size), dtype=np.float32),
+                                 rng.integers(0, 5, length), rng.normal(size=length), True)
+    agent.update()  # warm up
+    times = []
+    for _ in range(updates):
+        start = time.perf_counter()
+        agent.update()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
 def main(updates: int = 500, fill: int = 2_000) -> list[dict]:
     configure_torch()
     fused = _median_update(True, updates, fill)
     loop = _median_update(False, updates, fill)
+    recurrent = _median_recurrent_update(updates, fill)
     flushed = _median_adam_step(updates, fill)
     torch.set_flush_denormal(False)
     try:
@@ -72,6 +98,8 @@ def main(updates: int = 500, fill: int = 2_000) -> list[dict]:
          "ratio_vs_reference": loop / fused},
         {"case": "DQN update, batch 128, per-tensor Adam (SB3 default)", "median_ms": loop * 1e3,
          "ratio_vs_reference": 1.0},
+        {"case": "recurrent DQN update, LSTM 128, 24 windows x 8 steps (ratio: Fig 4.8 update / this)",
+         "median_ms": recurrent * 1e3, "ratio_vs_reference": fused / recurrent},
         {"case": "fused Adam step alone, denormals flushed (training setting)", "median_ms": flushed * 1e3,
          "ratio_vs_reference": denormal / flushed},
         {"case": "fused Adam step alone, denormals kept", "median_ms": denormal * 1e3,

@@ -11,10 +11,13 @@ Fig 4.8 (74 -> 512 -> 512 -> 5, ReLU, linear output) and the settings of
 Table 4.1, with :class:`~locsafe_core.rl.episode_schedule.EpisodeSchedule`
 supplying the per-episode epsilon decay and target copy that SB3 lacks. We
 use SB3 rather than the Chapter 3 DQN for speed and because Chapter 3 shows
-the two agree on CartPole; the loss is SB3's (Huber, Eq 3.24 with a robust
-penalty), which we state rather than hide. Our one change to Algorithm 1 is
-a 5-step target instead of Eq 4.3's 1-step one (``TrainConfig.n_steps``):
-it carries ``r_lost`` back to the turn that caused it much faster.
+the two agree on CartPole. The loss is Eq 4.4's square
+(:class:`~locsafe_core.rl.dqn_variants.VariantDQN`), not SB3's Huber
+default: Huber caps the pull of a large TD error, and the rare -300 of a
+collision the network did not foresee is exactly such an error (issue 4's
+notes give the runs). Our one change to Algorithm 1 is a 5-step target
+instead of Eq 4.3's 1-step one (``TrainConfig.n_steps``): it carries
+``r_lost`` back to the turn that caused it much faster.
 
 Evaluation always runs live: all test tasks in lockstep, one batched forward
 pass of the Q network per step. Two protocols:
@@ -525,9 +528,10 @@ def rates_table(results: dict[tuple[str, str, str], list[Evaluation]]) -> list[d
 
 #: Paper (and ci, at its own scale) keeps the network best on validation
 #: tasks (early stopping: the test curves of Fig 4.12 move up and down
-#: between evaluation points, so the last network is a noisy pick) and takes two
-#: gradient steps per control period (ours; issue 4's notes give the runs).
-_BASE = dict(eval_tasks=100, validation_tasks=100, gradient_steps=2)
+#: between evaluation points, so the last network is a noisy pick), takes two
+#: gradient steps per control period (ours) and Eq 4.4's squared loss (issue
+#: 4's notes give the runs).
+_BASE = dict(eval_tasks=100, validation_tasks=100, gradient_steps=2, loss="mse")
 #: Bumped whenever the world generator or the task's code changes what an
 #: agent is trained on (the config hash covers only the config's numbers).
 WORLDS_VERSION = 4
@@ -537,7 +541,8 @@ AGENT_A = Experiment(
         smoke=TrainConfig("A", episodes=4, eval_every=2, eval_tasks=3, learning_starts=50,
                           replay_buffer=5_000, checkpoint_every=2),
         ci=TrainConfig("A", episodes=300, eval_every=100, eval_tasks=20, epsilon_decay=0.99,
-                       replay_buffer=100_000, batch_size=64, validation_tasks=20, gradient_steps=2),
+                       replay_buffer=100_000, batch_size=64, validation_tasks=20, gradient_steps=2,
+                       loss="mse"),
         paper=TrainConfig("A", episodes=3000, eval_every=250, **_BASE),
     ),
     train, version=WORLDS_VERSION, description="agent A: DQN trained with the ground-truth pose, no r_lost",
