@@ -37,6 +37,7 @@ def test_agent_configs():
     assert (a.learning_rate, a.gamma, a.epsilon_decay, a.replay_buffer, a.target_update_episodes) == \
         (2.5e-4, 0.99, 0.998, 1_000_000, 10)  # Table 4.1
     assert a.episodes >= 3000 and a.eval_tasks == 100
+    assert a.loss == c.loss == "mse" and not a.lstm_hidden  # Eq 4.4; Fig 4.8 has no memory
     b = outdoor.env_config("B", "consequences")
     assert b.localisation == "fastslam" and not b.lost_terminates
     with pytest.raises(ValueError, match="protocol"):
