@@ -70,7 +70,8 @@ def _median_recurrent_update(updates: int, fill: int) -> float:
                               replay_buffer=max(2 * fill, 1_000))
     agent = RecurrentDQN(cfg.env.observation_size, len(cfg.env.angular_velocities), cfg.recurrent_config())
     rng = np.random.default_rng(0)
-    for length in np.full(max(fill // 60, 1), 60):
+    length = 60
+    for _ in range(max(fill // length, 1)):
         agent.replay.add_episode(rng.random((length + 1, cfg.env.observation_size), dtype=np.float32),
                                  rng.integers(0, 5, length), rng.normal(size=length), True)
     agent.update()  # warm up

@@ -134,10 +134,16 @@ def dqn_loss(q_net: QNetwork, target_net: QNetwork, batch: Batch, gamma: float,
         y = td_target(torch.as_tensor(batch.reward, dtype=torch.float32),
                       target_net(torch.as_tensor(batch.next_obs, dtype=torch.float32)),
                       torch.as_tensor(batch.terminated), gamma)
+    return td_loss(q_sa, y, loss)
+
+
+def td_loss(q_taken: torch.Tensor, target: torch.Tensor, loss: str = "huber") -> torch.Tensor:
+    """Mean ``rho(y - Q(s, a))`` over a batch: the square (``"mse"``, Eq 3.24 /
+    Eq 4.4 literally) or Huber with threshold 1 (``"huber"``, SB3's choice)."""
     if loss == "mse":
-        return F.mse_loss(q_sa, y)
+        return F.mse_loss(q_taken, target)
     if loss == "huber":
-        return F.smooth_l1_loss(q_sa, y)
+        return F.smooth_l1_loss(q_taken, target)
     raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
 
 

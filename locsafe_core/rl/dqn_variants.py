@@ -20,12 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from stable_baselines3 import DQN
 
-from .dqn import double_td_target
-
-LOSSES = {"huber": F.smooth_l1_loss, "mse": F.mse_loss}
+from .dqn import LOSSES, double_td_target, td_loss
 
 
 class VariantDQN(DQN):
@@ -33,7 +30,7 @@ class VariantDQN(DQN):
 
     def __init__(self, *args, double_q: bool = False, loss: str = "huber", **kwargs):
         if loss not in LOSSES:
-            raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {loss!r}")
+            raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
         self.double_q = bool(double_q)
         self.loss = loss
         super().__init__(*args, **kwargs)
@@ -41,7 +38,6 @@ class VariantDQN(DQN):
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
-        loss_fn = LOSSES[self.loss]
         losses = []
         for _ in range(gradient_steps):
             batch = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
@@ -56,7 +52,7 @@ class VariantDQN(DQN):
                 else:
                     target = rewards + discount * (1.0 - dones) * next_target.max(dim=1).values
             q_taken = self.q_net(batch.observations).gather(1, batch.actions.long()).squeeze(1)
-            loss = loss_fn(q_taken, target)
+            loss = td_loss(q_taken, target, self.loss)
             losses.append(loss.item())
             self.policy.optimizer.zero_grad()
             loss.backward()

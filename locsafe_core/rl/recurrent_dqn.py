@@ -17,7 +17,8 @@ Learning follows DRQN/R2D2 (Hausknecht and Stone 2015; Kapturowski et al.
 :class:`~.sequence_replay.SequenceReplay` hands out windows of consecutive
 steps; the online and the target network are both unrolled over each window
 from a zero state, the first steps only warming the memory up (burn-in), and
-the Huber loss of the ``n``-step target is taken over the remaining steps.
+the loss of the ``n``-step target (Huber or Eq 4.4's square) is taken over
+the remaining steps.
 Everything else is Algorithm 1 as the SB3 agents of Chapter 4 run it:
 epsilon-greedy exploration decayed per episode and a hard target copy every
 ``K`` episodes (both from :class:`~.episode_schedule.EpisodeClock`), uniform
@@ -39,10 +40,10 @@ from typing import Sequence
 import gymnasium as gym
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from ..runtime import configure_torch
+from .dqn import LOSSES, td_loss
 from .episode_schedule import EpisodeClock
 from .evaluation import RecurrentBatchPolicy
 from .networks import mlp
@@ -125,8 +126,11 @@ class RecurrentDQNConfig:
     learning_starts: int = 1_000  # environment steps of random play
     gradient_steps: int = 1  # per environment step
     max_grad_norm: float = 10.0
+    loss: str = "huber"  # or "mse" (rl.dqn.td_loss)
 
     def __post_init__(self) -> None:
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         for name in ("lstm_hidden", "n_steps", "batch_size", "sequence_length", "buffer_size", "gradient_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
@@ -190,7 +194,7 @@ class RecurrentDQN:
         features = torch.cat([obs[:, :last], memory], dim=-1)[rows, train_index]
         q = self.q_net.head(features).gather(-1, torch.from_numpy(batch.action)[..., None])[..., 0]
         mask = torch.from_numpy(batch.mask)
-        loss = F.smooth_l1_loss(q[mask], target[mask])
+        loss = td_loss(q[mask], target[mask], cfg.loss)
         self.optimizer.zero_grad()
         loss.backward()
         nn.utils.clip_grad_norm_(self.q_net.parameters(), cfg.max_grad_norm)

@@ -74,10 +74,8 @@ class SequenceReplay:
         self.pos = 0
         self.size = 0
         self.episodes_added = 0
-
-    @property
-    def transitions(self) -> int:
-        return int(self.has_transition[: self.size].sum())
+        #: stored transitions (rows with ``has_transition``), kept up to date by :meth:`add_episode`
+        self.transitions = 0
 
     def add_episode(self, observations: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
                     terminated: bool) -> None:
@@ -96,6 +94,7 @@ class SequenceReplay:
         if not np.isfinite(observations).all() or not np.isfinite(rewards).all():
             raise ValueError("episode contains a non-finite observation or reward")
         rows = (self.pos + np.arange(steps + 1)) % self.capacity
+        self.transitions += steps - int(self.has_transition[rows].sum())  # minus those overwritten
         self.obs[rows] = observations
         self.action[rows[:-1]], self.action[rows[-1]] = actions, 0
         self.reward[rows[:-1]], self.reward[rows[-1]] = rewards, 0.0
@@ -173,4 +172,5 @@ class SequenceReplay:
                 getattr(replay, k)[:size] = data[k]
             replay.pos, replay.size = int(data["pos"]), size
             replay.episodes_added = int(data["episodes_added"])
+            replay.transitions = int(replay.has_transition[:size].sum())
         return replay

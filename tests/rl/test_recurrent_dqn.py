@@ -71,6 +71,7 @@ def test_trained_steps_past_the_episode_end_are_masked():
 def test_replay_wraps_and_survives_a_checkpoint(tmp_path):
     replay = _replay(*[_episode(3, 10.0 * k, k % 2 == 0) for k in range(5)], capacity=10)
     assert replay.size == 10 and replay.pos == 0  # 5 episodes of 4 rows in 10 rows
+    assert replay.transitions == int(replay.has_transition.sum())  # the counter survives overwrites
     # windows never mix episodes: every trained step's bootstrap lies in its own episode
     b = replay.sample(32, 2, 2, 2, GAMMA, np.random.default_rng(2))
     ok = b.mask
@@ -180,3 +181,5 @@ def test_config_rejects_bad_values():
         RecurrentDQNConfig(sequence_length=0)
     with pytest.raises(ValueError, match="gamma"):
         RecurrentDQNConfig(gamma=1.5)
+    with pytest.raises(ValueError, match="loss"):
+        RecurrentDQNConfig(loss="l1")

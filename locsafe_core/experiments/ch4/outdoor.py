@@ -247,12 +247,13 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.env is None:
             object.__setattr__(self, "env", training_env_config(self.agent))
-        if self.loss not in ("huber", "mse"):
-            raise ValueError(f"loss must be 'huber' or 'mse', got {self.loss!r}")
+        from ...rl.dqn import LOSSES
+
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         if self.lstm_hidden:
-            if self.double_q or self.symmetry_augmentation or self.loss != "huber":
-                raise ValueError("lstm_hidden > 0 supports neither double_q, symmetry_augmentation nor loss "
-                                 f"{self.loss!r}")
+            if self.double_q or self.symmetry_augmentation:
+                raise ValueError("lstm_hidden > 0 supports neither double_q nor symmetry_augmentation")
             if self.batch_size % self.sequence_length:
                 raise ValueError(f"batch_size ({self.batch_size}) must be a multiple of "
                                  f"sequence_length ({self.sequence_length})")
@@ -265,7 +266,7 @@ class TrainConfig:
             lstm_hidden=self.lstm_hidden, hidden=self.hidden, learning_rate=self.learning_rate,
             gamma=self.gamma, n_steps=self.n_steps, batch_size=self.batch_size // self.sequence_length,
             sequence_length=self.sequence_length, burn_in=self.burn_in, buffer_size=self.replay_buffer,
-            learning_starts=self.learning_starts, gradient_steps=self.gradient_steps)
+            learning_starts=self.learning_starts, gradient_steps=self.gradient_steps, loss=self.loss)
 
 
 def dqn_class(cfg: TrainConfig) -> type:
