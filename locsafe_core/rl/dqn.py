@@ -137,14 +137,19 @@ def dqn_loss(q_net: QNetwork, target_net: QNetwork, batch: Batch, gamma: float,
     return td_loss(q_sa, y, loss)
 
 
-def td_loss(q_taken: torch.Tensor, target: torch.Tensor, loss: str = "huber") -> torch.Tensor:
+def td_loss(q_taken: torch.Tensor, target: torch.Tensor, loss: str = "huber",
+            weights: torch.Tensor | None = None) -> torch.Tensor:
     """Mean ``rho(y - Q(s, a))`` over a batch: the square (``"mse"``, Eq 3.24 /
-    Eq 4.4 literally) or Huber with threshold 1 (``"huber"``, SB3's choice)."""
+    Eq 4.4 literally) or Huber with threshold 1 (``"huber"``, SB3's choice);
+    with ``weights`` (prioritised replay's importance weights), the mean of
+    ``w_i rho_i``."""
     if loss == "mse":
-        return F.mse_loss(q_taken, target)
-    if loss == "huber":
-        return F.smooth_l1_loss(q_taken, target)
-    raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+        per_sample = F.mse_loss(q_taken, target, reduction="none")
+    elif loss == "huber":
+        per_sample = F.smooth_l1_loss(q_taken, target, reduction="none")
+    else:
+        raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+    return per_sample.mean() if weights is None else (weights * per_sample).mean()
 
 
 def hard_update(target: torch.nn.Module, online: torch.nn.Module) -> None:

@@ -9,7 +9,10 @@ loss of the TD error. :class:`VariantDQN` can change either:
 - ``loss="mse"``: the square of thesis Eq 4.4, instead of SB3's Huber. The
   two differ most where TD errors are large: Huber's gradient stops growing at
   an error of 1, so a -300 collision that the network did not foresee pulls
-  on the weights no harder than a 1-point surprise about progress does.
+  on the weights no harder than a 1-point surprise about progress does;
+- a :class:`~locsafe_core.rl.prioritized_replay.PrioritizedReplayBuffer` as
+  ``replay_buffer_class``: each sample's loss is weighted by its importance
+  weight and its TD error becomes its new priority (Schaul et al., 2016).
 
 Everything else (replay, n-step returns, gradient clipping, exploration,
 saving and loading) is SB3's: a variant is saved, loaded and resumed like a
@@ -23,6 +26,7 @@ import torch
 from stable_baselines3 import DQN
 
 from .dqn import LOSSES, double_td_target, td_loss
+from .prioritized_replay import PrioritizedReplayBuffer
 
 
 class VariantDQN(DQN):
@@ -52,7 +56,14 @@ class VariantDQN(DQN):
                 else:
                     target = rewards + discount * (1.0 - dones) * next_target.max(dim=1).values
             q_taken = self.q_net(batch.observations).gather(1, batch.actions.long()).squeeze(1)
-            loss = td_loss(q_taken, target, self.loss)
+            prioritized = isinstance(self.replay_buffer, PrioritizedReplayBuffer)
+            weights = None
+            if prioritized:
+                drawn = self.replay_buffer.last_sample
+                weights = torch.as_tensor(drawn.weights, device=q_taken.device)
+            loss = td_loss(q_taken, target, self.loss, weights)
+            if prioritized:
+                self.replay_buffer.update_priorities(drawn.indices, (target - q_taken).detach().cpu().numpy())
             losses.append(loss.item())
             self.policy.optimizer.zero_grad()
             loss.backward()

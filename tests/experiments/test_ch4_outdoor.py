@@ -44,6 +44,18 @@ def test_agent_configs():
         outdoor.env_config("C", "lenient")
 
 
+@pytest.mark.parametrize("options, match", [
+    ({"loss": "l1"}, "loss must be one of"),
+    ({"priority_exponent": 1.5}, "priority_exponent must lie in"),
+    ({"priority_exponent": 0.6, "symmetry_augmentation": True}, "cannot be combined"),
+    ({"priority_exponent": 0.6, "lstm_hidden": 8}, "lstm_hidden > 0 supports none"),
+    ({"lstm_hidden": 8, "sequence_length": 5}, "multiple of sequence_length"),
+])
+def test_train_config_refuses_bad_combinations_by_name(options, match):
+    with pytest.raises(ValueError, match=match):
+        outdoor.TrainConfig("C", episodes=4, eval_every=2, eval_tasks=3, **options)
+
+
 def test_evaluation_is_deterministic_and_counts_outcomes():
     net = outdoor.q_network()
     torch.manual_seed(0)
@@ -81,7 +93,8 @@ LSTM = {"lstm_hidden": 8, "sequence_length": 4, "burn_in": 2}
 
 
 @pytest.mark.parametrize("options", [{}, {"symmetry_augmentation": True}, {"validation_tasks": 2},
-                                     {"double_q": True}, {"loss": "mse"}, {**LSTM, "validation_tasks": 2}])
+                                     {"double_q": True}, {"loss": "mse"}, {**LSTM, "validation_tasks": 2},
+                                     {"priority_exponent": 0.6, "loss": "mse"}])
 def test_training_resumes_from_checkpoint(monkeypatch, options):
     """A run interrupted after its first checkpoint continues from it (with
     the symmetric replay buffer, Double DQN and the recurrent learner, whose
@@ -106,6 +119,13 @@ def test_training_resumes_from_checkpoint(monkeypatch, options):
     assert res.provenance["resumed_from_checkpoint"] is True
     assert res.config.symmetry_augmentation is options.get("symmetry_augmentation", False)
     assert res.config.double_q is options.get("double_q", False)
+    if options.get("priority_exponent"):
+        from locsafe_core.envs.outdoor_nav import OutdoorNavEnv
+        from locsafe_core.rl.prioritized_replay import PrioritizedReplayBuffer
+
+        assert outdoor.dqn_class(res.config).__name__ == "VariantDQN"
+        assert outdoor.make_model(res.config, OutdoorNavEnv(res.config.env)).replay_buffer.__class__ \
+            is PrioritizedReplayBuffer
     if options.get("lstm_hidden"):
         from locsafe_core.rl.recurrent_dqn import RecurrentQNetwork
 

@@ -238,6 +238,11 @@ class TrainConfig:
     #: minibatch holds ``batch_size`` trained steps in windows of
     #: ``sequence_length``, each after up to ``burn_in`` warm-up steps.
     lstm_hidden: int = field(default=0, metadata=LATER_OPTION)
+    #: Prioritised replay (ours; :mod:`locsafe_core.rl.prioritized_replay`):
+    #: the priority exponent alpha, 0 for Algorithm 1's uniform draw; and the
+    #: initial importance-weight exponent beta, annealed to 1 over the run.
+    priority_exponent: float = field(default=0.0, metadata=LATER_OPTION)
+    priority_correction: float = field(default=0.4, metadata=LATER_OPTION)
     sequence_length: int = field(default=8, metadata=LATER_OPTION)
     burn_in: int = field(default=8, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
@@ -251,9 +256,14 @@ class TrainConfig:
 
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
+        if not 0.0 <= self.priority_exponent <= 1.0:
+            raise ValueError(f"priority_exponent must lie in [0, 1], got {self.priority_exponent!r}")
+        if self.priority_exponent and self.symmetry_augmentation:
+            raise ValueError("priority_exponent > 0 and symmetry_augmentation cannot be combined")
         if self.lstm_hidden:
-            if self.double_q or self.symmetry_augmentation:
-                raise ValueError("lstm_hidden > 0 supports neither double_q nor symmetry_augmentation")
+            if self.double_q or self.symmetry_augmentation or self.priority_exponent:
+                raise ValueError("lstm_hidden > 0 supports none of double_q, symmetry_augmentation "
+                                 "and priority_exponent")
             if self.batch_size % self.sequence_length:
                 raise ValueError(f"batch_size ({self.batch_size}) must be a multiple of "
                                  f"sequence_length ({self.sequence_length})")
@@ -276,13 +286,19 @@ def dqn_class(cfg: TrainConfig) -> type:
 
     from ...rl.dqn_variants import VariantDQN
 
-    return VariantDQN if _variant(cfg) else DQN
+    return VariantDQN if _variant(cfg) or _prioritized(cfg) else DQN
 
 
 def _variant(cfg: TrainConfig) -> dict:
     """The :class:`~locsafe_core.rl.dqn_variants.VariantDQN` options ``cfg`` sets."""
     return {k: v for k, v in (("double_q", cfg.double_q), ("loss", cfg.loss))
             if v != TrainConfig.__dataclass_fields__[k].default}
+
+
+def _prioritized(cfg: TrainConfig) -> bool:
+    """Whether ``cfg`` replays by priority; SB3's own DQN update ignores the
+    priorities, so this also selects :class:`~locsafe_core.rl.dqn_variants.VariantDQN`."""
+    return cfg.priority_exponent > 0
 
 
 def make_model(cfg: TrainConfig, env):
@@ -293,6 +309,12 @@ def make_model(cfg: TrainConfig, env):
 
         replay = dict(replay_buffer_class=SymmetricReplayBuffer,
                       replay_buffer_kwargs=dict(n_steps=cfg.n_steps, gamma=cfg.gamma, n_sectors=cfg.env.n_sectors))
+    elif _prioritized(cfg):
+        from ...rl.prioritized_replay import PrioritizedReplayBuffer
+
+        replay = dict(replay_buffer_class=PrioritizedReplayBuffer,
+                      replay_buffer_kwargs=dict(n_steps=cfg.n_steps, gamma=cfg.gamma, alpha=cfg.priority_exponent,
+                                                beta=cfg.priority_correction, anneal_episodes=cfg.episodes))
     return dqn_class(cfg)(
         "MlpPolicy", env, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
         buffer_size=cfg.replay_buffer, learning_starts=cfg.learning_starts,
