@@ -61,3 +61,13 @@ def seed_everything(seed: int) -> np.random.Generator:
     except ImportError:  # pragma: no cover - torch is a hard dependency
         pass
     return np.random.default_rng(seed)
+
+
+def silence_sb3_logger(model) -> None:
+    """Give an SB3 model a logger with no outputs. Left to itself, SB3's
+    ``learn`` calls ``configure()`` without a folder, which makes an empty
+    ``SB3-<date>`` directory in the system's temp folder on every run (the
+    test suite alone left hundreds); what it would log we record ourselves."""
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))

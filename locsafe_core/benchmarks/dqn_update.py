@@ -22,7 +22,7 @@ import torch
 
 from ..envs.outdoor_nav import OutdoorNavEnv
 from ..experiments.ch4 import outdoor
-from ..runtime import configure_torch
+from ..runtime import configure_torch, silence_sb3_logger
 from . import report
 
 
@@ -33,6 +33,7 @@ def _model(fused: bool, fill: int):
     model = outdoor.make_model(cfg, env)
     if not fused:  # the reference: SB3's default optimiser settings
         model.policy.optimizer = torch.optim.Adam(model.policy.parameters(), lr=cfg.learning_rate)
+    silence_sb3_logger(model)
     model.learn(fill)  # fills the replay buffer (and warms up)
     return model, cfg
 

@@ -193,3 +193,12 @@ def test_success_curve_marks_each_seeds_kept_network():
     markers = [ln for ln in fig.axes[0].lines if ln.get_marker() == "o"]
     assert len(markers) == 1
     assert list(markers[0].get_xdata()) == [2] and list(markers[0].get_ydata()) == [0.6]
+
+
+def test_training_leaves_no_sb3_log_folders(monkeypatch, tmp_path):
+    """SB3 makes an empty ``SB3-<date>`` temp folder per run unless given a logger."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "gettempdir", lambda: str(tmp_path))
+    train_or_load(outdoor.AGENT_A, "smoke", seed=5)
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith("SB3-")]

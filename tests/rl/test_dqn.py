@@ -10,6 +10,7 @@ from locsafe_core.repro.experiment import train_or_load
 from locsafe_core.rl.dqn import DQNAgent, DQNConfig, DQNRun, dqn_loss, epsilon_greedy, linear_epsilon
 from locsafe_core.rl.networks import QNetwork
 from locsafe_core.rl.replay import Batch
+from locsafe_core.runtime import silence_sb3_logger
 
 
 def _linear_q(weight, bias) -> QNetwork:
@@ -171,6 +172,7 @@ def test_dqn_variant_trains_saves_and_loads_as_itself(tmp_path, options):
     model = VariantDQN("MlpPolicy", gym.make("CartPole-v1"), learning_starts=50, buffer_size=1_000,
                        n_steps=3, seed=0, device="cpu", **options)
     before = [p.detach().clone() for p in model.q_net.parameters()]
+    silence_sb3_logger(model)
     model.learn(200)
     assert model._n_updates > 0
     assert any(not torch.equal(a, b) for a, b in zip(before, model.q_net.parameters()))
@@ -191,6 +193,7 @@ def test_dqn_variant_with_no_change_steps_as_sb3s_dqn():
     def trained(cls):
         model = cls("MlpPolicy", gym.make("CartPole-v1"), learning_starts=50, buffer_size=1_000,
                     n_steps=3, seed=0, device="cpu")
+        silence_sb3_logger(model)
         model.learn(200)
         return [p.detach() for p in model.q_net.parameters()]
 

@@ -10,6 +10,7 @@ import torch
 from stable_baselines3.common.buffers import NStepReplayBuffer
 
 from locsafe_core.rl.prioritized_replay import PrioritizedReplayBuffer, SumTree
+from locsafe_core.runtime import silence_sb3_logger
 
 
 def test_sum_tree_holds_partial_sums_and_finds_by_cumulative_mass():
@@ -100,6 +101,7 @@ def test_the_learner_weights_its_loss_and_feeds_td_errors_back(tmp_path):
                        replay_buffer_class=PrioritizedReplayBuffer,
                        replay_buffer_kwargs=dict(n_steps=3, gamma=0.99, alpha=0.6, anneal_episodes=10),
                        seed=0, device="cpu", loss="mse")
+    silence_sb3_logger(model)
     model.learn(300)
     buffer = model.replay_buffer
     assert model._n_updates > 0

@@ -23,6 +23,7 @@ import torch
 from ...repro.artifacts import Artifact
 from ...repro.experiment import TrainContext, TrainedResult
 from ...rl.evaluation import evaluate_policy, greedy_policy, standard_error
+from ...runtime import silence_sb3_logger
 
 #: Evaluation episodes use seeds EVAL_SEED_BASE, EVAL_SEED_BASE + 1, ...
 EVAL_SEED_BASE = 10_000
@@ -232,6 +233,7 @@ def sb3_trainer(make_model: Callable[[Any, int], Any], weights_of: Callable[[Any
             model = make_model(config, seed)
             callback = sb3_curve_callback(config.env_id, config.eval_every, config.eval_episodes, bar,
                                           sb3_greedy)
+            silence_sb3_logger(model)
             model.learn(config.total_steps, callback=callback)
             callback.evaluate()
             steps = np.arange(len(callback.returns)) * config.eval_every

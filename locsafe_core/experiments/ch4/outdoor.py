@@ -352,6 +352,9 @@ class _SB3Learner:
         self.model.save_replay_buffer(directory / "replay.pkl")
 
     def learn(self, resumed: bool) -> None:
+        from ...runtime import silence_sb3_logger
+
+        silence_sb3_logger(self.model)
         self.model.learn(total_timesteps=10**10, callback=self.clock, reset_num_timesteps=not resumed)
 
     @property
