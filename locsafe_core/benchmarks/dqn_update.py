@@ -9,8 +9,10 @@ with SB3's default per-tensor Adam, in the same run, as the reference; and
 the training setting with denormal floats *not* flushed to zero (see
 :mod:`locsafe_core.runtime`); and one update of the recurrent learner of
 Algorithm 1 line 1 (:mod:`locsafe_core.rl.recurrent_dqn`), at the size tried
-for agent C, against the fused Fig 4.8 update. One torch thread, as in
-training.
+for agent C, against the fused Fig 4.8 update; and the fused update drawing
+from prioritised replay (:mod:`locsafe_core.rl.prioritized_replay`, a
+1e6-slot sum tree as in training), against the uniform draw. One torch
+thread, as in training.
 """
 
 from __future__ import annotations
@@ -26,9 +28,9 @@ from ..runtime import configure_torch, silence_sb3_logger
 from . import report
 
 
-def _model(fused: bool, fill: int):
+def _model(fused: bool, fill: int, **options):
     cfg = outdoor.TrainConfig("C", episodes=1, eval_every=1, eval_tasks=1, learning_starts=0,
-                              replay_buffer=10_000)
+                              **({"replay_buffer": 10_000} | options))
     env = OutdoorNavEnv(cfg.env)
     model = outdoor.make_model(cfg, env)
     if not fused:  # the reference: SB3's default optimiser settings
@@ -38,8 +40,8 @@ def _model(fused: bool, fill: int):
     return model, cfg
 
 
-def _median_update(fused: bool, updates: int, fill: int) -> float:
-    model, cfg = _model(fused, fill)
+def _median_update(fused: bool, updates: int, fill: int, **options) -> float:
+    model, cfg = _model(fused, fill, **options)
     times = []
     for _ in range(updates):
         start = time.perf_counter()
@@ -84,11 +86,15 @@ def _median_recurrent_update(updates: int, fill: int) -> float:
     return float(np.median(times))
 
 
-def main(updates: int = 500, fill: int = 2_000) -> list[dict]:
+def main(updates: int = 500, fill: int = 2_000, replay_slots: int = 1_000_000) -> list[dict]:
+    """``replay_slots``: size of the replay (and sum tree) of the prioritised-replay rows."""
     configure_torch()
     fused = _median_update(True, updates, fill)
     loop = _median_update(False, updates, fill)
     recurrent = _median_recurrent_update(updates, fill)
+    prioritized = _median_update(True, updates, fill, priority_exponent=0.6, replay_buffer=replay_slots,
+                                 loss="mse")
+    uniform = _median_update(True, updates, fill, replay_buffer=replay_slots, loss="mse")
     flushed = _median_adam_step(updates, fill)
     torch.set_flush_denormal(False)
     try:
@@ -102,6 +108,9 @@ def main(updates: int = 500, fill: int = 2_000) -> list[dict]:
          "ratio_vs_reference": 1.0},
         {"case": "recurrent DQN update, LSTM 128, 24 windows x 8 steps (ratio: Fig 4.8 update / this)",
          "median_ms": recurrent * 1e3, "ratio_vs_reference": fused / recurrent},
+        {"case": "DQN update, squared loss, prioritised replay (ratio: uniform draw / this)",
+         "median_ms": prioritized * 1e3, "ratio_vs_reference": uniform / prioritized},
+        {"case": "DQN update, squared loss, uniform replay", "median_ms": uniform * 1e3, "ratio_vs_reference": 1.0},
         {"case": "fused Adam step alone, denormals flushed (training setting)", "median_ms": flushed * 1e3,
          "ratio_vs_reference": denormal / flushed},
         {"case": "fused Adam step alone, denormals kept", "median_ms": denormal * 1e3,
