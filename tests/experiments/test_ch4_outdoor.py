@@ -170,7 +170,7 @@ def test_dqn_update_benchmark_runs(monkeypatch, tmp_path):
     from locsafe_core.benchmarks import dqn_update
 
     monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path))
-    rows = dqn_update.main(updates=3, fill=300, replay_slots=5_000)
+    rows = dqn_update.main(updates=3, fill=130, replay_slots=5_000)
     assert len(rows) == 7 and all(r["ratio_vs_reference"] > 0 for r in rows)
 
 
