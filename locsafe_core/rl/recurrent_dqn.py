@@ -18,7 +18,9 @@ Learning follows DRQN/R2D2 (Hausknecht and Stone 2015; Kapturowski et al.
 steps; the online and the target network are both unrolled over each window
 from a zero state, the first steps only warming the memory up (burn-in), and
 the loss of the ``n``-step target (Huber or Eq 4.4's square) is taken over
-the remaining steps.
+the remaining steps. With ``stored_state`` (R2D2) both are unrolled instead
+from the recurrent state the actor had at the window's first row, kept in
+replay, so training sees the long-context memories the policy acts on.
 Everything else is Algorithm 1 as the SB3 agents of Chapter 4 run it:
 epsilon-greedy exploration decayed per episode and a hard target copy every
 ``K`` episodes (both from :class:`~.episode_schedule.EpisodeClock`), uniform
@@ -127,6 +129,7 @@ class RecurrentDQNConfig:
     gradient_steps: int = 1  # per environment step
     max_grad_norm: float = 10.0
     loss: str = "huber"  # or "mse" (rl.dqn.td_loss)
+    stored_state: bool = False  # unroll windows from the actor's stored state (R2D2), not from zero
 
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
@@ -155,7 +158,7 @@ class RecurrentDQN:
         self.target_net.requires_grad_(False)
         # fused Adam: the same update rule, a faster step on a CPU (benchmarks.dqn_update)
         self.optimizer = torch.optim.Adam(self.q_net.parameters(), lr=config.learning_rate, fused=True)
-        self.replay = SequenceReplay(config.buffer_size, obs_dim)
+        self.replay = SequenceReplay(config.buffer_size, obs_dim, config.lstm_hidden if config.stored_state else 0)
         self.rng = np.random.default_rng(seed)
         self.num_timesteps = 0
         self.updates = 0
@@ -183,14 +186,18 @@ class RecurrentDQN:
                                    cfg.gamma, self.rng)
         obs = torch.from_numpy(batch.obs)
         rows = torch.arange(cfg.batch_size)[:, None]
+        start = None
+        if batch.initial_state is not None:  # (B, 2, H) -> LSTM's ((1, B, H), (1, B, H))
+            stored = torch.from_numpy(batch.initial_state).transpose(0, 1)
+            start = (stored[0:1].contiguous(), stored[1:2].contiguous())
         with torch.no_grad():  # the target net's dense layers run on the bootstrap steps only
-            memory, _ = self.target_net.lstm(obs)
+            memory, _ = self.target_net.lstm(obs, start)
             at = torch.from_numpy(batch.bootstrap_index)
             best = self.target_net.head(torch.cat([obs, memory], dim=-1)[rows, at]).max(dim=-1).values
             target = torch.from_numpy(batch.n_step_return) + torch.from_numpy(batch.bootstrap_discount) * best
         train_index = torch.from_numpy(batch.train_index)
         last = int(batch.train_index.max()) + 1  # no need to unroll the online net further
-        memory, _ = self.q_net.lstm(obs[:, :last])
+        memory, _ = self.q_net.lstm(obs[:, :last], start)
         features = torch.cat([obs[:, :last], memory], dim=-1)[rows, train_index]
         q = self.q_net.head(features).gather(-1, torch.from_numpy(batch.action)[..., None])[..., 0]
         mask = torch.from_numpy(batch.mask)
@@ -215,9 +222,13 @@ class RecurrentDQN:
             seed = None
             observations, actions, rewards = [obs], [], []
             state, done, terminated = None, False, False
+            zero = np.zeros((2, cfg.lstm_hidden), dtype=np.float32)
+            states = [zero]  # the memory on meeting each observation (stored only with stored_state)
             while not done:
                 action, state = self.act(obs, state, clock.epsilon)
                 obs, reward, terminated, truncated, _ = env.step(action)
+                if cfg.stored_state:
+                    states.append(torch.cat(state).reshape(2, -1).numpy())
                 observations.append(obs)
                 actions.append(action)
                 rewards.append(float(reward))
@@ -226,7 +237,8 @@ class RecurrentDQN:
                 if self.num_timesteps >= cfg.learning_starts and self.replay.transitions:
                     for _ in range(cfg.gradient_steps):
                         self.update()
-            self.replay.add_episode(np.stack(observations), np.array(actions), np.array(rewards), terminated)
+            self.replay.add_episode(np.stack(observations), np.array(actions), np.array(rewards), terminated,
+                                    np.stack(states) if cfg.stored_state else None)
             clock.end_episode(float(np.sum(rewards)))
 
     # -- checkpoints -------------------------------------------------------------------

@@ -18,6 +18,14 @@ per observation, the last without an action) and samples *windows*:
 Rows past the end of the episode are masked out. The ``n``-step returns are
 summed here, once, in numpy: the learner only gathers the bootstrap Q values
 at :attr:`SequenceBatch.bootstrap_index`.
+
+With ``state_dim > 0`` the replay also keeps, per row, the recurrent state
+the actor held when it met that observation, and a window hands out the
+state stored at its first row (R2D2's *stored state*). A window from the
+middle of a long episode then starts from (a slightly stale copy of) the
+memory the policy really had there, instead of from zero: without it the
+network is trained only on short contexts and, when acting, meets memories
+built over a whole episode that it never learned to read.
 """
 
 from __future__ import annotations
@@ -49,6 +57,8 @@ class SequenceBatch:
     n_step_return: np.ndarray
     bootstrap_index: np.ndarray
     bootstrap_discount: np.ndarray
+    #: ``(B, 2, state_dim)`` stored (h, c) at each window's first row, or None (start from zero)
+    initial_state: np.ndarray | None = None
 
 
 class SequenceReplay:
@@ -57,11 +67,13 @@ class SequenceReplay:
     Args:
         capacity: rows kept (one per observation); the oldest are overwritten.
         obs_dim: length of one observation vector.
+        state_dim: size of the actor's recurrent state to store per row (0: none).
     """
 
-    def __init__(self, capacity: int, obs_dim: int):
-        if capacity < 2 or obs_dim < 1:
-            raise ValueError(f"need capacity >= 2 and obs_dim >= 1, got {capacity!r}, {obs_dim!r}")
+    def __init__(self, capacity: int, obs_dim: int, state_dim: int = 0):
+        if capacity < 2 or obs_dim < 1 or state_dim < 0:
+            raise ValueError(f"need capacity >= 2, obs_dim >= 1 and state_dim >= 0, got {capacity!r}, "
+                             f"{obs_dim!r}, {state_dim!r}")
         self.capacity = int(capacity)
         self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.action = np.zeros(capacity, dtype=np.int64)
@@ -71,6 +83,9 @@ class SequenceReplay:
         #: false for an episode's last row (its final observation) and for empty rows
         self.has_transition = np.zeros(capacity, dtype=bool)
         self.episode = np.full(capacity, -1, dtype=np.int64)
+        self.state_dim = int(state_dim)
+        #: the actor's (h, c) on meeting each row's observation (float16 halves the memory)
+        self.state = np.zeros((capacity, 2, state_dim), dtype=np.float16) if state_dim else None
         self.pos = 0
         self.size = 0
         self.episodes_added = 0
@@ -78,10 +93,12 @@ class SequenceReplay:
         self.transitions = 0
 
     def add_episode(self, observations: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
-                    terminated: bool) -> None:
+                    terminated: bool, states: np.ndarray | None = None) -> None:
         """Store one finished episode: ``T + 1`` observations, ``T`` actions and
         rewards; ``terminated`` is false when a time limit cut it (its last
-        observation is then bootstrapped from)."""
+        observation is then bootstrapped from). A replay with ``state_dim``
+        also needs ``states``: ``(T + 1, 2, state_dim)``, the actor's (h, c)
+        before each observation."""
         observations = np.asarray(observations, dtype=np.float32)
         actions, rewards = np.asarray(actions), np.asarray(rewards, dtype=np.float32)
         steps = len(actions)
@@ -93,7 +110,16 @@ class SequenceReplay:
             raise ValueError(f"an episode of {steps + 1} rows does not fit a capacity of {self.capacity}")
         if not np.isfinite(observations).all() or not np.isfinite(rewards).all():
             raise ValueError("episode contains a non-finite observation or reward")
+        if self.state_dim:
+            if states is None or np.shape(states) != (steps + 1, 2, self.state_dim):
+                raise ValueError(f"this replay stores recurrent states: need states of shape "
+                                 f"({steps + 1}, 2, {self.state_dim}), got "
+                                 f"{None if states is None else np.shape(states)}")
+        elif states is not None:
+            raise ValueError("this replay was built with state_dim=0 and stores no states")
         rows = (self.pos + np.arange(steps + 1)) % self.capacity
+        if self.state_dim:
+            self.state[rows] = states
         self.transitions += steps - int(self.has_transition[rows].sum())  # minus those overwritten
         self.obs[rows] = observations
         self.action[rows[:-1]], self.action[rows[-1]] = actions, 0
@@ -140,9 +166,11 @@ class SequenceReplay:
             ended |= here & terminal[b, train + i]
             live = here & ~terminal[b, train + i]
         discount = np.where(ended | ~mask, 0.0, gamma**taken.astype(float))
+        first = rows[:, 0]
         return SequenceBatch(obs=self.obs[rows], train_index=train, action=self.action[rows][b, train],
                              mask=mask, n_step_return=ret.astype(np.float32),
-                             bootstrap_index=train + taken, bootstrap_discount=discount.astype(np.float32))
+                             bootstrap_index=train + taken, bootstrap_discount=discount.astype(np.float32),
+                             initial_state=self.state[first].astype(np.float32) if self.state_dim else None)
 
     def _draw_transitions(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` rows drawn uniformly among those holding a transition (rejection sampling:
@@ -158,8 +186,9 @@ class SequenceReplay:
     def save(self, path: Path) -> None:
         """Write the filled rows to ``path`` (an ``.npz`` file)."""
         with open(path, "wb") as f:
+            arrays = _ARRAYS + (("state",) if self.state_dim else ())
             np.savez(f, pos=self.pos, size=self.size, episodes_added=self.episodes_added,
-                     **{k: getattr(self, k)[: self.size] for k in _ARRAYS})
+                     **{k: getattr(self, k)[: self.size] for k in arrays})
 
     @classmethod
     def load(cls, path: Path, capacity: int) -> "SequenceReplay":
@@ -167,8 +196,9 @@ class SequenceReplay:
             size = int(data["size"])
             if size > capacity:
                 raise ValueError(f"{path} holds {size} rows, more than the capacity {capacity}")
-            replay = cls(capacity, data["obs"].shape[1])
-            for k in _ARRAYS:
+            state_dim = data["state"].shape[2] if "state" in data else 0
+            replay = cls(capacity, data["obs"].shape[1], state_dim)
+            for k in _ARRAYS + (("state",) if state_dim else ()):
                 getattr(replay, k)[:size] = data[k]
             replay.pos, replay.size = int(data["pos"]), size
             replay.episodes_added = int(data["episodes_added"])

@@ -50,6 +50,7 @@ def test_agent_configs():
     ({"priority_exponent": 0.6, "symmetry_augmentation": True}, "cannot be combined"),
     ({"priority_exponent": 0.6, "lstm_hidden": 8}, "lstm_hidden > 0 supports none"),
     ({"lstm_hidden": 8, "sequence_length": 5}, "multiple of sequence_length"),
+    ({"stored_state": True}, "stored_state needs a memory"),
 ])
 def test_train_config_refuses_bad_combinations_by_name(options, match):
     with pytest.raises(ValueError, match=match):
@@ -94,6 +95,7 @@ LSTM = {"lstm_hidden": 8, "sequence_length": 4, "burn_in": 2}
 
 @pytest.mark.parametrize("options", [{}, {"symmetry_augmentation": True}, {"validation_tasks": 2},
                                      {"double_q": True}, {"loss": "mse"}, {**LSTM, "validation_tasks": 2},
+                                     {**LSTM, "stored_state": True},
                                      {"priority_exponent": 0.6, "loss": "mse"}])
 def test_training_resumes_from_checkpoint(monkeypatch, options):
     """A run interrupted after its first checkpoint continues from it (with

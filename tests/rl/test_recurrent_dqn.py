@@ -135,10 +135,11 @@ class CueRecall(gym.Env):
         return np.zeros(2, np.float32), 1.0 if action == self.cue else -1.0, True, False, {}
 
 
-def test_the_memory_learns_what_a_memoryless_policy_cannot():
+@pytest.mark.parametrize("stored_state", [False, True])
+def test_the_memory_learns_what_a_memoryless_policy_cannot(stored_state):
     config = RecurrentDQNConfig(lstm_hidden=16, hidden=(32,), learning_rate=3e-3, gamma=0.9, n_steps=1,
                                 batch_size=16, sequence_length=3, burn_in=0, buffer_size=5_000,
-                                learning_starts=100)
+                                learning_starts=100, stored_state=stored_state)
     agent = RecurrentDQN(2, 2, config, seed=0)
     clock = EpisodeClock(epsilon_decay=0.99, epsilon_min=0.05, target_update_episodes=5, max_episodes=500,
                          copy_target=agent.copy_target)
@@ -163,9 +164,41 @@ def test_lockstep_evaluation_keeps_each_episodes_memory():
     assert len(set(together.lengths.tolist())) > 1  # the batch really shrank on the way
 
 
+def test_stored_states_are_the_actors_memory_and_windows_start_from_them(tmp_path):
+    """R2D2's stored state: each row keeps the memory the actor had on meeting
+    that observation (up to float16 storage), and a window hands out the
+    state stored at its first row."""
+    config = RecurrentDQNConfig(lstm_hidden=6, hidden=(8,), batch_size=8, sequence_length=3, burn_in=2,
+                                buffer_size=500, learning_starts=10_000, n_steps=1, stored_state=True)
+    agent = RecurrentDQN(2, 2, config, seed=2)
+    agent.learn(CueRecall(delay=6), EpisodeClock(max_episodes=6, copy_target=agent.copy_target), seed=2)
+    replay = agent.replay
+    ep_rows = np.flatnonzero(replay.episode == 3)
+    with torch.no_grad():  # the memory before each observation, unrolled from zero over the episode
+        memory, _ = agent.q_net.lstm(torch.from_numpy(replay.obs[ep_rows])[None])
+        cells = [torch.zeros(6)] + [agent.q_net.lstm(torch.from_numpy(replay.obs[ep_rows[:k]])[None])[1][1][0, 0]
+                                    for k in range(1, len(ep_rows))]
+    np.testing.assert_allclose(replay.state[ep_rows[0]], 0.0)
+    np.testing.assert_allclose(replay.state[ep_rows[1:], 0], memory[0, :-1].numpy(), atol=2e-3)
+    np.testing.assert_allclose(replay.state[ep_rows, 1], torch.stack(cells).numpy(), atol=2e-3)
+    # a window hands out the state of its first row: give each row a state equal to its observation
+    tagged = SequenceReplay(100, 2, state_dim=3)
+    for first in (0.0, 100.0):
+        obs, actions, rewards, terminated = _episode(5, first, True)
+        tagged.add_episode(obs, actions, rewards, terminated, np.repeat(obs[:, :1, None], 3, axis=2).repeat(2, 1))
+    batch = tagged.sample(32, length=2, burn_in=2, n_steps=1, gamma=0.9, rng=np.random.default_rng(0))
+    np.testing.assert_array_equal(batch.initial_state, np.broadcast_to(batch.obs[:, 0, 0, None, None], (32, 2, 3)))
+    tagged.save(tmp_path / "r.npz")
+    np.testing.assert_array_equal(SequenceReplay.load(tmp_path / "r.npz", 100).state, tagged.state)
+    with pytest.raises(ValueError, match="stores recurrent states"):
+        replay.add_episode(*_episode(2, 0.0, True))
+    with pytest.raises(ValueError, match="stores no states"):
+        SequenceReplay(10, 2).add_episode(*_episode(2, 0.0, True), states=np.zeros((3, 2, 6)))
+
+
 def test_checkpoint_restores_the_learner_exactly(tmp_path):
     config = RecurrentDQNConfig(lstm_hidden=4, hidden=(8,), batch_size=4, sequence_length=2, burn_in=1,
-                                buffer_size=500, learning_starts=10)
+                                buffer_size=500, learning_starts=10, stored_state=True)
     agent = RecurrentDQN(2, 2, config, seed=1)
     agent.learn(CueRecall(), EpisodeClock(max_episodes=10, copy_target=agent.copy_target), seed=1)
     agent.save(tmp_path)

@@ -245,6 +245,9 @@ class TrainConfig:
     priority_correction: float = field(default=0.4, metadata=LATER_OPTION)
     sequence_length: int = field(default=8, metadata=LATER_OPTION)
     burn_in: int = field(default=8, metadata=LATER_OPTION)
+    #: Start each window from the memory the actor had there, kept in replay
+    #: (R2D2's stored state), instead of from zero.
+    stored_state: bool = field(default=False, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -260,6 +263,8 @@ class TrainConfig:
             raise ValueError(f"priority_exponent must lie in [0, 1], got {self.priority_exponent!r}")
         if self.priority_exponent and self.symmetry_augmentation:
             raise ValueError("priority_exponent > 0 and symmetry_augmentation cannot be combined")
+        if self.stored_state and not self.lstm_hidden:
+            raise ValueError("stored_state needs a memory (lstm_hidden > 0)")
         if self.lstm_hidden:
             if self.double_q or self.symmetry_augmentation or self.priority_exponent:
                 raise ValueError("lstm_hidden > 0 supports none of double_q, symmetry_augmentation "
@@ -276,7 +281,8 @@ class TrainConfig:
             lstm_hidden=self.lstm_hidden, hidden=self.hidden, learning_rate=self.learning_rate,
             gamma=self.gamma, n_steps=self.n_steps, batch_size=self.batch_size // self.sequence_length,
             sequence_length=self.sequence_length, burn_in=self.burn_in, buffer_size=self.replay_buffer,
-            learning_starts=self.learning_starts, gradient_steps=self.gradient_steps, loss=self.loss)
+            learning_starts=self.learning_starts, gradient_steps=self.gradient_steps, loss=self.loss,
+            stored_state=self.stored_state)
 
 
 def dqn_class(cfg: TrainConfig) -> type:
