@@ -572,8 +572,10 @@ AGENT_A = Experiment(
     BudgetTable(
         smoke=TrainConfig("A", episodes=4, eval_every=2, eval_tasks=3, learning_starts=50,
                           replay_buffer=5_000, checkpoint_every=2),
+        # ci: one gradient step per control period keeps the Chapter 4a pages inside
+        # issue 4's 4-minute ci limit
         ci=TrainConfig("A", episodes=300, eval_every=100, eval_tasks=20, epsilon_decay=0.99,
-                       replay_buffer=100_000, batch_size=64, validation_tasks=20, gradient_steps=2,
+                       replay_buffer=100_000, batch_size=64, validation_tasks=20, gradient_steps=1,
                        loss="mse"),
         paper=TrainConfig("A", episodes=3000, eval_every=250, **_BASE),
     ),
