@@ -77,6 +77,17 @@ class OutdoorWorld:
             return np.zeros(np.shape(xy)[:-1], dtype=bool)
         return np.min(self.distances(xy), axis=-1) < self.landmark_radius
 
+    def segment_blocked(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether the straight segment from ``a`` to ``b`` (``(2,)`` each) passes
+        through a landmark's obstacle disc: the goal lies "behind a wall"."""
+        a, b = np.asarray(a, dtype=float)[:2], np.asarray(b, dtype=float)[:2]
+        if len(self.landmarks) == 0:
+            return False
+        d = b - a
+        t = np.clip((self.landmarks - a) @ d / max(float(d @ d), 1e-12), 0.0, 1.0)
+        nearest = a + t[:, None] * d
+        return bool(np.any(np.linalg.norm(self.landmarks - nearest, axis=1) < self.landmark_radius))
+
 
 def _wall(rng: np.random.Generator, p0, p1, spacing: float, jitter: float) -> np.ndarray:
     """Landmarks along the segment p0-p1, about ``spacing`` apart, jittered."""

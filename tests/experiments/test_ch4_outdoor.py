@@ -204,3 +204,20 @@ def test_training_leaves_no_sb3_log_folders(monkeypatch, tmp_path):
     monkeypatch.setattr(tempfile, "gettempdir", lambda: str(tmp_path))
     train_or_load(outdoor.AGENT_A, "smoke", seed=5)
     assert not [p.name for p in tmp_path.iterdir() if p.name.startswith("SB3-")]
+
+
+def test_stuck_measures_a_wall_on_the_line_to_the_goal_and_circling():
+    from locsafe_core.envs.outdoor_nav import EpisodeRecord
+    from locsafe_core.experiments.ch4.outdoor_figures import net_motion, stuck_behind_wall
+    from locsafe_core.sim.outdoor_world import OutdoorWorld
+
+    world = OutdoorWorld(landmarks=np.array([[5.0, 0.0], [5.0, 3.0]]), start=np.zeros(3), goal=np.array([10.0, 0.0]),
+                         layout="test")
+    assert world.segment_blocked([0, 0], [10, 0]) and world.segment_blocked([0, 0.9], [10, 0.9])
+    assert not world.segment_blocked([0, 1.5], [10, 1.5]) and not world.segment_blocked([0, 0], [4.0, 0])
+    circling = EpisodeRecord(true_path=[np.array([2 + np.cos(k / 3), np.sin(k / 3), 0.0]) for k in range(60)])
+    assert net_motion(circling) < 2.0
+    straight = EpisodeRecord(true_path=[np.array([0.5 * k, 1.5, 0.0]) for k in range(60)])
+    assert net_motion(straight) == pytest.approx(20.0) and not stuck_behind_wall(straight, world)
+    at_wall = EpisodeRecord(true_path=[np.array([3.0, 0.2, 0.0])])
+    assert stuck_behind_wall(at_wall, world)

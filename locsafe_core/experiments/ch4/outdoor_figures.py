@@ -294,7 +294,9 @@ def pick_episodes(evaluation: outdoor.Evaluation, kind: str, n: int = 3) -> list
     ``kind``: ``"straight"`` (successes whose straight start-goal line is most
     blind: A cutting across open space), ``"diverged"`` (largest position
     error), ``"false_arrival"`` (believed at the goal, truly not; else largest
-    final error), ``"success"`` (successes with the most blind straight line).
+    final error), ``"success"`` (successes with the most blind straight line),
+    ``"timeout"`` (time-outs, those ending with the goal behind a landmark
+    first, then by how little the robot moved over its last 40 steps).
     """
     recs, worlds = evaluation.records, evaluation.worlds
     if recs is None:
@@ -316,7 +318,26 @@ def pick_episodes(evaluation: outdoor.Evaluation, kind: str, n: int = 3) -> list
         order = np.r_[fa[np.argsort(-final[fa])], rest[np.argsort(-final[rest])]]
         return [Pick(int(i), f"{evaluation.outcomes[i].replace('_', ' ')}, final error {final[i]:.1f} m")
                 for i in order[:n]]
+    if kind == "timeout":
+        out = idx[evaluation.outcomes == "timeout"]
+        blocked = np.array([stuck_behind_wall(recs[i], worlds[i]) for i in out], dtype=bool)
+        moved = np.array([net_motion(recs[i]) for i in out])
+        order = out[np.lexsort((moved, ~blocked))]
+        return [Pick(int(i), f"time-out{', goal behind a wall' if stuck_behind_wall(recs[i], worlds[i]) else ''}"
+                             f", moved {net_motion(recs[i]):.1f} m in 40 steps") for i in order[:n]]
     raise ValueError(f"unknown kind {kind!r}")
+
+
+def net_motion(record, steps: int = 40) -> float:
+    """Straight-line distance covered over the last ``steps`` steps (m): small
+    for a robot that drove all that time, i.e. circled."""
+    path = np.asarray(record.true_path)[:, :2]
+    return float(np.linalg.norm(path[-1] - path[max(0, len(path) - 1 - steps)]))
+
+
+def stuck_behind_wall(record, world) -> bool:
+    """Whether the episode ended with a landmark disc on the straight line to the goal."""
+    return world.segment_blocked(np.asarray(record.true_path[-1])[:2], world.goal)
 
 
 def trajectories_figure(evaluation: outdoor.Evaluation, picks: Sequence[Pick], *, show_estimate=True,
