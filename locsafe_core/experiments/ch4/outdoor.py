@@ -345,8 +345,17 @@ class _SB3Learner:
         if resume_from is None:
             self.model = make_model(cfg, env)
         else:
-            self.model = dqn_class(cfg).load(resume_from / "model.zip", env=env, device="cpu")
+            import warnings
+
+            with warnings.catch_warnings():
+                # SB3 warns that a saved model's n_steps "is ignored" next to its saved buffer
+                # class; the n-step buffer restored just below carries n_steps itself
+                warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
+                self.model = dqn_class(cfg).load(resume_from / "model.zip", env=env, device="cpu")
             self.model.load_replay_buffer(resume_from / "replay.pkl")
+            if getattr(self.model.replay_buffer, "n_steps", 1) != cfg.n_steps:
+                raise ValueError(f"{resume_from}: checkpoint replay has n_steps="
+                                 f"{getattr(self.model.replay_buffer, 'n_steps', 1)}, config wants {cfg.n_steps}")
 
     def network(self) -> nn.Module:
         network = q_network(74, self.cfg.hidden, 5)
