@@ -8,8 +8,9 @@ the outdoor task, and times ``model.train(1 step)``; then the same model
 with SB3's default per-tensor Adam, in the same run, as the reference; and
 the training setting with denormal floats *not* flushed to zero (see
 :mod:`locsafe_core.runtime`); and one update of the recurrent learner of
-Algorithm 1 line 1 (:mod:`locsafe_core.rl.recurrent_dqn`), at the size tried
-for agent C, against the fused Fig 4.8 update; and the fused update drawing
+Algorithm 1 line 1 (:mod:`locsafe_core.rl.recurrent_dqn`), at the two sizes
+tried for agent C (zero-state windows; R2D2 stored state), against the fused
+Fig 4.8 update; and the fused update drawing
 from prioritised replay (:mod:`locsafe_core.rl.prioritized_replay`, a
 1e6-slot sum tree as in training), against the uniform draw. One torch
 thread, as in training.
@@ -63,20 +64,23 @@ def _median_adam_step(updates: int, fill: int) -> float:
     return float(np.median(times))
 
 
-def _median_recurrent_update(updates: int, fill: int) -> float:
-    """The recurrent learner's update (LSTM 128, 24 windows of 8 trained steps
-    after up to 8 of burn-in: 192 trained steps) on a replay of random
-    episodes of the task's shapes."""
+def _median_recurrent_update(updates: int, fill: int, lstm_hidden: int = 128, windows: int = 24,
+                             sequence_length: int = 8, burn_in: int = 8, stored_state: bool = False) -> float:
+    """The recurrent learner's update (by default LSTM 128, 24 windows of 8
+    trained steps after up to 8 of burn-in: 192 trained steps) on a replay of
+    random episodes of the task's shapes."""
     from ..rl.recurrent_dqn import RecurrentDQN
 
-    cfg = outdoor.TrainConfig("C", episodes=1, eval_every=1, eval_tasks=1, lstm_hidden=128, batch_size=192,
-                              replay_buffer=max(2 * fill, 1_000))
+    cfg = outdoor.TrainConfig("C", episodes=1, eval_every=1, eval_tasks=1, lstm_hidden=lstm_hidden,
+                              batch_size=windows * sequence_length, sequence_length=sequence_length,
+                              burn_in=burn_in, stored_state=stored_state, replay_buffer=max(2 * fill, 1_000))
     agent = RecurrentDQN(cfg.env.observation_size, len(cfg.env.angular_velocities), cfg.recurrent_config())
     rng = np.random.default_rng(0)
     length = 60
     for _ in range(max(fill // length, 1)):
+        states = rng.random((length + 1, 2, lstm_hidden), dtype=np.float32) if stored_state else None
         agent.replay.add_episode(rng.random((length + 1, cfg.env.observation_size), dtype=np.float32),
-                                 rng.integers(0, 5, length), rng.normal(size=length), True)
+                                 rng.integers(0, 5, length), rng.normal(size=length), True, states)
     agent.update()  # warm up
     times = []
     for _ in range(updates):
@@ -92,6 +96,8 @@ def main(updates: int = 500, fill: int = 2_000, replay_slots: int = 1_000_000) -
     fused = _median_update(True, updates, fill)
     loop = _median_update(False, updates, fill)
     recurrent = _median_recurrent_update(updates, fill)
+    stored = _median_recurrent_update(updates, fill, lstm_hidden=64, windows=16, sequence_length=16, burn_in=4,
+                                      stored_state=True)
     prioritized = _median_update(True, updates, fill, priority_exponent=0.6, replay_buffer=replay_slots,
                                  loss="mse")
     uniform = _median_update(True, updates, fill, replay_buffer=replay_slots, loss="mse")
@@ -108,6 +114,8 @@ def main(updates: int = 500, fill: int = 2_000, replay_slots: int = 1_000_000) -
          "ratio_vs_reference": 1.0},
         {"case": "recurrent DQN update, LSTM 128, 24 windows x 8 steps (ratio: Fig 4.8 update / this)",
          "median_ms": recurrent * 1e3, "ratio_vs_reference": fused / recurrent},
+        {"case": "recurrent DQN update, LSTM 64, stored state, 16 windows x 16 steps (ratio: Fig 4.8 update / this)",
+         "median_ms": stored * 1e3, "ratio_vs_reference": fused / stored},
         {"case": "DQN update, squared loss, prioritised replay (ratio: uniform draw / this)",
          "median_ms": prioritized * 1e3, "ratio_vs_reference": uniform / prioritized},
         {"case": "DQN update, squared loss, uniform replay", "median_ms": uniform * 1e3, "ratio_vs_reference": 1.0},

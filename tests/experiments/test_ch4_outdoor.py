@@ -173,7 +173,7 @@ def test_dqn_update_benchmark_runs(monkeypatch, tmp_path):
 
     monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path))
     rows = dqn_update.main(updates=3, fill=130, replay_slots=5_000)
-    assert len(rows) == 7 and all(r["ratio_vs_reference"] > 0 for r in rows)
+    assert len(rows) == 8 and all(r["ratio_vs_reference"] > 0 for r in rows)
 
 
 def test_turning_before_end_measures_spinning():
