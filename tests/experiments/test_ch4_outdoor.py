@@ -221,3 +221,20 @@ def test_stuck_measures_a_wall_on_the_line_to_the_goal_and_circling():
     assert net_motion(straight) == pytest.approx(20.0) and not stuck_behind_wall(straight, world)
     at_wall = EpisodeRecord(true_path=[np.array([3.0, 0.2, 0.0])])
     assert stuck_behind_wall(at_wall, world)
+
+
+def test_timeout_picks_put_walled_circling_first():
+    from locsafe_core.envs.outdoor_nav import EpisodeRecord
+    from locsafe_core.experiments.ch4.outdoor_figures import pick_episodes
+    from locsafe_core.sim.outdoor_world import OutdoorWorld
+
+    world = OutdoorWorld(landmarks=np.array([[5.0, 0.0]]), start=np.zeros(3), goal=np.array([10.0, 0.0]),
+                         layout="test")
+    circle = [np.array([3 + 0.5 * np.cos(k / 2), 0.5 * np.sin(k / 2), 0.0]) for k in range(60)]
+    drift = [np.array([0.1 * k, 3.0, 0.0]) for k in range(60)]
+    records = [EpisodeRecord(true_path=drift), EpisodeRecord(true_path=circle), EpisodeRecord(true_path=circle)]
+    ev = outdoor.Evaluation(np.arange(3), np.array(["timeout", "timeout", "success"]), np.zeros(3, bool),
+                            np.full(3, 60), np.zeros(3), records, [world] * 3)
+    picks = pick_episodes(ev, "timeout", n=3)
+    assert [p.index for p in picks] == [1, 0]
+    assert picks[0].reason.startswith("time-out, goal behind a wall") and "behind" not in picks[1].reason

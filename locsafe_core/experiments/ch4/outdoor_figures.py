@@ -322,9 +322,9 @@ def pick_episodes(evaluation: outdoor.Evaluation, kind: str, n: int = 3) -> list
         out = idx[evaluation.outcomes == "timeout"]
         blocked = np.array([stuck_behind_wall(recs[i], worlds[i]) for i in out], dtype=bool)
         moved = np.array([net_motion(recs[i]) for i in out])
-        order = out[np.lexsort((moved, ~blocked))]
-        return [Pick(int(i), f"time-out{', goal behind a wall' if stuck_behind_wall(recs[i], worlds[i]) else ''}"
-                             f", moved {net_motion(recs[i]):.1f} m in 40 steps") for i in order[:n]]
+        order = np.lexsort((moved, ~blocked))[:n]
+        return [Pick(int(out[k]), f"time-out{', goal behind a wall' if blocked[k] else ''}, "
+                                  f"moved {moved[k]:.1f} m in 40 steps") for k in order]
     raise ValueError(f"unknown kind {kind!r}")
 
 
