@@ -9,8 +9,8 @@ Proportional prioritisation draws transition ``i`` with probability
     P(i) = p_i^alpha / sum_k p_k^alpha,    p_i = |delta_i| + eps,
 
 where ``delta_i`` is its TD error the last time it was trained on (new
-transitions get the largest priority seen so far, so each is trained on at
-least about once). Sampling non-uniformly changes the expectation of the
+transitions get the largest priority seen so far, so each is likely to be
+drawn soon after it arrives). Sampling non-uniformly changes the expectation of the
 update, so each sample's loss is weighted by the importance weight
 
     w_i = (N P(i))^(-beta) / max_j w_j,
