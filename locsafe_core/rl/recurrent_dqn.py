@@ -222,8 +222,8 @@ class RecurrentDQN:
             seed = None
             observations, actions, rewards = [obs], [], []
             state, done, terminated = None, False, False
-            zero = np.zeros((2, cfg.lstm_hidden), dtype=np.float32)
-            states = [zero]  # the memory on meeting each observation (stored only with stored_state)
+            # the memory on meeting each observation, zero at the start (kept only with stored_state)
+            states = [np.zeros((2, cfg.lstm_hidden), dtype=np.float32)]
             while not done:
                 action, state = self.act(obs, state, clock.epsilon)
                 obs, reward, terminated, truncated, _ = env.step(action)

@@ -60,7 +60,7 @@ def test_save_table_and_scoreboard_pairing():
     item = next(i for i in data["items"] if i["id"] == "table4.1")
     assert {"produced", "notebook", "budget", "numbers"} <= set(item)
     assert "table4.1" in scoreboard.to_markdown(list(rows.values()))
-    assert "1/77 figures and tables produced" in scoreboard.to_text(list(rows.values()))
+    assert f"1/{len(rows)} figures and tables produced" in scoreboard.to_text(list(rows.values()))
 
 
 def test_unreadable_record_is_reported_not_crashing(isolated_outputs):

@@ -238,16 +238,16 @@ class TrainConfig:
     #: minibatch holds ``batch_size`` trained steps in windows of
     #: ``sequence_length``, each after up to ``burn_in`` warm-up steps.
     lstm_hidden: int = field(default=0, metadata=LATER_OPTION)
-    #: Prioritised replay (ours; :mod:`locsafe_core.rl.prioritized_replay`):
-    #: the priority exponent alpha, 0 for Algorithm 1's uniform draw; and the
-    #: initial importance-weight exponent beta, annealed to 1 over the run.
-    priority_exponent: float = field(default=0.0, metadata=LATER_OPTION)
-    priority_correction: float = field(default=0.4, metadata=LATER_OPTION)
     sequence_length: int = field(default=8, metadata=LATER_OPTION)
     burn_in: int = field(default=8, metadata=LATER_OPTION)
     #: Start each window from the memory the actor had there, kept in replay
     #: (R2D2's stored state), instead of from zero.
     stored_state: bool = field(default=False, metadata=LATER_OPTION)
+    #: Prioritised replay (ours; :mod:`locsafe_core.rl.prioritized_replay`):
+    #: the priority exponent alpha, 0 for Algorithm 1's uniform draw; and the
+    #: initial importance-weight exponent beta, annealed to 1 over the run.
+    priority_exponent: float = field(default=0.0, metadata=LATER_OPTION)
+    priority_correction: float = field(default=0.4, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -353,9 +353,10 @@ class _SB3Learner:
                 warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
                 self.model = dqn_class(cfg).load(resume_from / "model.zip", env=env, device="cpu")
             self.model.load_replay_buffer(resume_from / "replay.pkl")
-            if getattr(self.model.replay_buffer, "n_steps", 1) != cfg.n_steps:
-                raise ValueError(f"{resume_from}: checkpoint replay has n_steps="
-                                 f"{getattr(self.model.replay_buffer, 'n_steps', 1)}, config wants {cfg.n_steps}")
+            stored_n = getattr(self.model.replay_buffer, "n_steps", 1)
+            if stored_n != cfg.n_steps:
+                raise ValueError(f"{resume_from}: checkpoint replay has n_steps={stored_n}, "
+                                 f"config wants {cfg.n_steps}")
 
     def network(self) -> nn.Module:
         network = q_network(74, self.cfg.hidden, 5)
