@@ -77,6 +77,34 @@ class RecurrentQNetwork(nn.Module):
         memory, state = self.lstm(obs, state)
         return self.head(torch.cat([obs, memory], dim=-1)), state
 
+    def load_memoryless(self, state: dict[str, torch.Tensor]) -> None:
+        """Start from a trained Fig 4.8 network (``state``: its ``Sequential``
+        weights, keys ``0.weight`` ...): the dense layers take its weights and
+        the memory's columns of the first layer are zeroed, so until training
+        moves them this network acts exactly as that one did.
+
+        Used to learn the memory on top of a memoryless policy (warm start);
+        the LSTM keeps its random initialisation.
+        """
+        first = self.head[0].weight
+        n_obs = self.n_inputs
+        ours = sorted(int(k.split(".")[0]) for k in state if k.endswith(".weight"))
+        theirs = sorted(int(k.split(".")[0]) for k in self.head.state_dict() if k.endswith(".weight"))
+        if ours != theirs or state["0.weight"].shape != (first.shape[0], n_obs):
+            raise ValueError(f"a memoryless network with layers {ours} and first layer "
+                             f"{tuple(state['0.weight'].shape)} does not fit this head "
+                             f"(layers {theirs}, first layer {(first.shape[0], n_obs)} plus memory)")
+        with torch.no_grad():
+            for i in ours:
+                weight, bias = state[f"{i}.weight"], state[f"{i}.bias"]
+                if i == 0:
+                    weight = torch.cat([weight, torch.zeros(first.shape[0], first.shape[1] - n_obs)], dim=1)
+                if weight.shape != self.head[i].weight.shape:
+                    raise ValueError(f"layer {i}: weights of shape {tuple(weight.shape)} do not fit "
+                                     f"{tuple(self.head[i].weight.shape)}")
+                self.head[i].weight.copy_(weight)
+                self.head[i].bias.copy_(bias)
+
     @classmethod
     def from_state_dict(cls, state: dict[str, torch.Tensor]) -> "RecurrentQNetwork":
         """The network whose sizes ``state`` implies, with those weights loaded."""

@@ -248,6 +248,13 @@ class TrainConfig:
     #: initial importance-weight exponent beta, annealed to 1 over the run.
     priority_exponent: float = field(default=0.0, metadata=LATER_OPTION)
     priority_correction: float = field(default=0.4, metadata=LATER_OPTION)
+    #: Warm start (ours): a committed memoryless agent, as its folder under
+    #: ``results/`` (e.g. ``paper/ch4.outdoor.agent_c/<hash>``), whose dense
+    #: layers the memory network starts from (the memory's inputs zeroed, so it
+    #: first acts as that agent did); "" trains from scratch. Needs ``lstm_hidden``.
+    warm_start: str = field(default="", metadata=LATER_OPTION)
+    #: Epsilon at the first episode (Algorithm 1 starts fully random: 1).
+    epsilon_start: float = field(default=1.0, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -265,6 +272,10 @@ class TrainConfig:
             raise ValueError("priority_exponent > 0 and symmetry_augmentation cannot be combined")
         if self.stored_state and not self.lstm_hidden:
             raise ValueError("stored_state needs a memory (lstm_hidden > 0)")
+        if self.warm_start and not self.lstm_hidden:
+            raise ValueError(f"warm_start ({self.warm_start!r}) needs a memory (lstm_hidden > 0)")
+        if not self.epsilon_min <= self.epsilon_start <= 1.0:
+            raise ValueError(f"epsilon_start must lie in [epsilon_min, 1], got {self.epsilon_start!r}")
         if self.lstm_hidden:
             if self.double_q or self.symmetry_augmentation or self.priority_exponent:
                 raise ValueError("lstm_hidden > 0 supports none of double_q, symmetry_augmentation "
@@ -378,6 +389,20 @@ class _SB3Learner:
         return int(self.model.num_timesteps)
 
 
+def warm_start_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
+    """The Fig 4.8 weights of the committed agent ``cfg.warm_start`` names."""
+    from ... import paths
+    from ...repro.artifacts import Artifact
+
+    path = paths.RESULTS_DIR / cfg.warm_start
+    if not (path / "manifest.json").is_file():
+        raise FileNotFoundError(f"warm_start {cfg.warm_start!r}: no artifact at {path}")
+    state = Artifact.load(path).state["q_network"]
+    if any(k.startswith("lstm.") for k in state):
+        raise ValueError(f"warm_start {cfg.warm_start!r} is a memory network; it must be a memoryless one")
+    return state
+
+
 class _RecurrentLearner:
     """The LSTM Q network of Algorithm 1 line 1, trained by :class:`~locsafe_core.rl.recurrent_dqn.RecurrentDQN`."""
 
@@ -386,8 +411,13 @@ class _RecurrentLearner:
         from ...rl.recurrent_dqn import RecurrentDQN
 
         self.env, self.seed = env, cfg.seed
-        self.agent = (RecurrentDQN(74, 5, cfg.recurrent_config(), seed=cfg.seed) if resume_from is None
-                      else RecurrentDQN.load(resume_from))
+        if resume_from is None:
+            self.agent = RecurrentDQN(74, 5, cfg.recurrent_config(), seed=cfg.seed)
+            if cfg.warm_start:
+                self.agent.q_net.load_memoryless(warm_start_weights(cfg))
+                self.agent.copy_target()
+        else:
+            self.agent = RecurrentDQN.load(resume_from)
         self.clock = EpisodeClock(**clock, copy_target=self.agent.copy_target)
 
     def network(self) -> nn.Module:
@@ -426,7 +456,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     seeds = test_seeds(cfg.eval_tasks)
     curve: dict[str, list] = {"episode": [], "success_rate": [], "lost_rate": [], "collision_rate": []}
     kept_weights: bytes | None = None  # the network best on validation so far, serialised
-    clock = dict(epsilon_decay=cfg.epsilon_decay, epsilon_min=cfg.epsilon_min,
+    clock = dict(epsilon_decay=cfg.epsilon_decay, epsilon_start=cfg.epsilon_start, epsilon_min=cfg.epsilon_min,
                  target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
     ckpt = ctx.checkpoint_dir
     resumed = (ckpt / "schedule.json").is_file()
