@@ -51,6 +51,9 @@ def test_agent_configs():
     ({"priority_exponent": 0.6, "lstm_hidden": 8}, "lstm_hidden > 0 supports none"),
     ({"lstm_hidden": 8, "sequence_length": 5}, "multiple of sequence_length"),
     ({"stored_state": True}, "stored_state needs a memory"),
+    ({"warm_start": "paper/ch4.outdoor.agent_c/x"}, "warm_start .* needs a memory"),
+    ({"epsilon_start": 1.5}, "epsilon_start must lie in"),
+    ({"epsilon_start": 0.001}, "epsilon_start must lie in"),
 ])
 def test_train_config_refuses_bad_combinations_by_name(options, match):
     with pytest.raises(ValueError, match=match):
@@ -238,3 +241,32 @@ def test_timeout_picks_put_walled_circling_first():
     picks = pick_episodes(ev, "timeout", n=3)
     assert [p.index for p in picks] == [1, 0]
     assert picks[0].reason.startswith("time-out, goal behind a wall") and "behind" not in picks[1].reason
+
+
+def test_warm_start_begins_from_the_named_memoryless_agent(tmp_path, monkeypatch):
+    """``warm_start`` loads a committed Fig 4.8 agent into the dense layers of
+    the memory network (which then acts exactly as it did), and refuses a
+    missing artifact or one that already has a memory."""
+    from locsafe_core import paths
+    from locsafe_core.envs.outdoor_nav import OutdoorNavEnv
+    from locsafe_core.repro.artifacts import Artifact
+    from locsafe_core.rl.recurrent_dqn import RecurrentQNetwork
+
+    monkeypatch.setattr(paths, "RESULTS_DIR", tmp_path)
+    torch.manual_seed(0)
+    mlp_agent = outdoor.q_network()
+    Artifact({"q_network": mlp_agent.state_dict()}, {}).save(tmp_path / "mlp", "0" * 12)
+    Artifact({"q_network": RecurrentQNetwork(74, 4).state_dict()}, {}).save(tmp_path / "lstm", "0" * 12)
+
+    cfg = outdoor.TrainConfig("C", episodes=4, eval_every=2, eval_tasks=3, warm_start="mlp", **LSTM)
+    clock = dict(epsilon_decay=cfg.epsilon_decay, epsilon_start=cfg.epsilon_start, epsilon_min=cfg.epsilon_min,
+                 target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
+    learner = outdoor._RecurrentLearner(cfg, OutdoorNavEnv(cfg.env), clock)
+    obs = torch.randn(2, 6, 74)
+    with torch.no_grad():
+        assert torch.allclose(learner.network()(obs)[0], mlp_agent(obs), atol=1e-5)
+        assert torch.allclose(learner.agent.target_net(obs)[0], mlp_agent(obs), atol=1e-5)
+    with pytest.raises(FileNotFoundError, match="'absent'"):
+        outdoor.warm_start_weights(outdoor.TrainConfig("C", 4, 2, 3, warm_start="absent", **LSTM))
+    with pytest.raises(ValueError, match="is a memory network"):
+        outdoor.warm_start_weights(outdoor.TrainConfig("C", 4, 2, 3, warm_start="lstm", **LSTM))
