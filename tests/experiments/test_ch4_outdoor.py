@@ -259,9 +259,7 @@ def test_warm_start_begins_from_the_named_memoryless_agent(tmp_path, monkeypatch
     Artifact({"q_network": RecurrentQNetwork(74, 4).state_dict()}, {}).save(tmp_path / "lstm", "0" * 12)
 
     cfg = outdoor.TrainConfig("C", episodes=4, eval_every=2, eval_tasks=3, warm_start="mlp", **LSTM)
-    clock = dict(epsilon_decay=cfg.epsilon_decay, epsilon_start=cfg.epsilon_start, epsilon_min=cfg.epsilon_min,
-                 target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
-    learner = outdoor._RecurrentLearner(cfg, OutdoorNavEnv(cfg.env), clock)
+    learner = outdoor._RecurrentLearner(cfg, OutdoorNavEnv(cfg.env), outdoor.clock_settings(cfg))
     obs = torch.randn(2, 6, 74)
     with torch.no_grad():
         assert torch.allclose(learner.network()(obs)[0], mlp_agent(obs), atol=1e-5)

@@ -403,6 +403,13 @@ def warm_start_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
     return state
 
 
+def clock_settings(cfg: TrainConfig) -> dict:
+    """The per-episode schedules of Algorithm 1 (epsilon, target copy) as
+    :class:`~locsafe_core.rl.episode_schedule.EpisodeClock` arguments."""
+    return dict(epsilon_decay=cfg.epsilon_decay, epsilon_start=cfg.epsilon_start, epsilon_min=cfg.epsilon_min,
+                target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
+
+
 class _RecurrentLearner:
     """The LSTM Q network of Algorithm 1 line 1, trained by :class:`~locsafe_core.rl.recurrent_dqn.RecurrentDQN`."""
 
@@ -456,8 +463,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     seeds = test_seeds(cfg.eval_tasks)
     curve: dict[str, list] = {"episode": [], "success_rate": [], "lost_rate": [], "collision_rate": []}
     kept_weights: bytes | None = None  # the network best on validation so far, serialised
-    clock = dict(epsilon_decay=cfg.epsilon_decay, epsilon_start=cfg.epsilon_start, epsilon_min=cfg.epsilon_min,
-                 target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
+    clock = clock_settings(cfg)
     ckpt = ctx.checkpoint_dir
     resumed = (ckpt / "schedule.json").is_file()
     if cfg.lstm_hidden:
