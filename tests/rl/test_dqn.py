@@ -163,6 +163,9 @@ def test_double_target_lets_the_online_network_pick_and_the_target_value():
     assert torch.allclose(y, torch.tensor([1.0 + 0.5 * 2.0, 2.0]))  # the second ends: no bootstrap
 
 
+# SB3 warns on load that the saved n_steps "is ignored" next to the saved n-step buffer
+# class, which carries n_steps itself (the Chapter 4 trainer filters the same message)
+@pytest.mark.filterwarnings(r"ignore:`n_steps=\d+` is ignored")
 @pytest.mark.parametrize("options", [{"double_q": True}, {"loss": "mse"}])
 def test_dqn_variant_trains_saves_and_loads_as_itself(tmp_path, options):
     import gymnasium as gym
