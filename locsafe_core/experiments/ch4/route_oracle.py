@@ -2,21 +2,31 @@
 
 :class:`RouteFollower` plans the shortest localisation-safe, collision-free
 route on the *true* map (:func:`~locsafe_core.sim.outdoor_world.safe_route`,
-with a margin inside the sensing range) and follows it with a pure-pursuit
-law on the pose the robot *believes* (FastSLAM's estimate), choosing the
-nearest of the five turn rates. No agent could do this (agents never see the
-map), so it is not a competitor but a yardstick: what the task allows once
-the route is known, given the odometry and sensor noise. It is how the book
-checks that every task is feasible and how it measures the success rule
-(``OutdoorNavConfig.success_radius``).
+with a margin inside the sensing range) and drives along it from the pose the
+robot *believes* (FastSLAM's estimate) by a short receding-horizon search:
+every sequence of ``horizon`` turn rates is rolled out noise-free from the
+believed pose, and the first turn of the cheapest is executed. The cost of a
+rollout is its distance still to go along the route, plus a penalty for
+entering the avoidance disc of a landmark the robot *senses* now, plus a
+penalty for each step at which no landmark of the map would be comfortably in
+range. Obstacles come from the sensor, as an agent's do, because the believed
+pose can be off by more than a landmark's clearance; the route and the range
+check come from the map, which no agent has.
+
+No agent could do this, so it is not a competitor but a yardstick: what the
+task allows once the route is known, given the odometry and sensor noise. It
+is how the book checks that every task is feasible, measures the success rule
+(``OutdoorNavConfig.success_radius``) and puts a ceiling beside agent C.
 """
 
 from __future__ import annotations
 
+import itertools
 from typing import Sequence
 
 import numpy as np
 
+from ...sim import unicycle
 from ...sim.outdoor_world import safe_route
 
 
@@ -29,51 +39,110 @@ class PrivilegedPolicy:
         raise NotImplementedError
 
 
-class RouteFollower(PrivilegedPolicy):
-    """Pure pursuit along the safe route of each environment's world.
+def sensed_landmarks(true_pose: np.ndarray, believed_pose: np.ndarray, landmarks: np.ndarray,
+                     max_range: float) -> np.ndarray:
+    """The landmarks within ``max_range`` of the robot, ``(K, 2)``, placed where
+    the robot would put them: at their range and bearing from the true pose
+    (what the sensor measures, here without its noise), laid out around the
+    believed pose."""
+    rel = np.asarray(landmarks, dtype=float) - true_pose[:2]
+    rel = rel[np.linalg.norm(rel, axis=1) <= max_range]
+    return believed_pose[:2] + rel @ _rotation(believed_pose[2] - true_pose[2])
 
-    ``range_margin``: the route keeps ``min_landmarks`` landmarks within
-    ``sensing_range - range_margin`` and ``clearance`` landmark radii from
-    every landmark centre (slack for the estimation error);
-    ``lookahead``: the pursuit point is the first route point at least this
-    far from the believed position; ``gain``: turn rate per radian of heading
-    error before snapping to the nearest allowed rate.
+
+def _rotation(angle: float) -> np.ndarray:
+    """The matrix that turns row vectors ``v @ R`` by ``angle`` radians."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, s], [-s, c]])
+
+
+class RouteFollower(PrivilegedPolicy):
+    """Receding-horizon search along the safe route of each environment's world.
+
+    ``range_margin``, ``clearance``: the planned route keeps ``min_landmarks``
+    landmarks within ``sensing_range - range_margin`` and ``clearance``
+    landmark radii from every landmark centre; ``horizon``: turn rates per
+    rollout (all ``len(rates) ** horizon`` sequences are tried); ``avoid``:
+    radius, in landmark radii, of the disc around each sensed landmark that a
+    rollout is penalised for entering; ``keep_margin``: a rollout step is
+    penalised when fewer than ``min_landmarks`` map landmarks lie within
+    ``sensing_range - keep_margin`` of it; ``window``: route points ahead of
+    the robot's place on the route among which a rollout's end is placed.
     """
 
-    def __init__(self, range_margin: float = 0.7, clearance: float = 1.3, lookahead: float = 1.0,
-                 gain: float = 4.0):
+    def __init__(self, range_margin: float = 0.7, clearance: float = 1.3, horizon: int = 3,
+                 avoid: float = 1.9, keep_margin: float = 0.5, window: int = 12):
+        if horizon < 1:
+            raise ValueError(f"horizon must be at least 1, got {horizon!r}")
         self.range_margin = range_margin
         self.clearance = clearance
-        self.lookahead = lookahead
-        self.gain = gain
-        self._routes: dict[int, tuple[object, np.ndarray, int]] = {}
+        self.horizon = horizon
+        self.avoid = avoid
+        self.keep_margin = keep_margin
+        self.window = window
+        self._routes: dict[int, tuple[object, np.ndarray, np.ndarray, float, int]] = {}
+        self._offsets: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
-    def _route(self, env) -> tuple[np.ndarray, int]:
+    def _route(self, env) -> tuple[np.ndarray, np.ndarray, float, int]:
+        """The route of ``env``'s world, its length still to go from each
+        point, the range within which a rollout must keep a landmark, and how
+        far along the route the robot has got."""
         key = id(env)
         if key not in self._routes or self._routes[key][0] is not env.world:
             c = env.config
+            keep = c.sensing_range - self.keep_margin
             route = safe_route(env.world, c.sensing_range - self.range_margin, c.min_landmarks,
                                clearance=self.clearance)
             if route is None:  # the margins closed every route: fall back to none
                 route = safe_route(env.world, c.sensing_range, c.min_landmarks)
+                keep = c.sensing_range  # and ask no margin of the rollouts either
             if route is None:
                 raise ValueError(f"world {env.world.layout!r} has no safe route to follow")
-            self._routes[key] = (env.world, route, 0)
-        _, route, k = self._routes[key]
-        return route, k
+            to_go = np.append(np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1)[::-1])[::-1], 0.0)
+            self._routes[key] = (env.world, route, to_go, keep, 0)
+        return self._routes[key][1:]
+
+    def _rollouts(self, env) -> tuple[np.ndarray, np.ndarray]:
+        """Every turn-rate sequence, ``(S, horizon)`` indices, and the
+        positions ``(S, horizon, 2)`` it drives through noise-free from the
+        pose ``(0, 0, 0)``; computed once per task setting, since a rollout
+        from any other pose is this one turned and shifted."""
+        c = env.config
+        key = (tuple(c.angular_velocities), c.linear_velocity, c.dt)
+        if key not in self._offsets:
+            rates = np.asarray(c.angular_velocities, dtype=float)
+            sequences = np.array(list(itertools.product(range(len(rates)), repeat=self.horizon)))
+            xy = np.empty(sequences.shape + (2,))
+            p = np.zeros((len(sequences), 3))
+            for h in range(self.horizon):
+                controls = np.stack([np.full(len(sequences), c.linear_velocity), rates[sequences[:, h]]], axis=1)
+                p = unicycle.integrate(p, controls, c.dt)
+                xy[:, h] = p[:, :2]
+            self._offsets[key] = (sequences, xy)
+        return self._offsets[key]
 
     def act(self, envs: Sequence) -> np.ndarray:
         actions = np.empty(len(envs), dtype=int)
         for n, env in enumerate(envs):
-            route, k = self._route(env)
+            c, world = env.config, env.world
+            route, to_go, keep, k = self._route(env)
             pose = env.estimated_pose
-            ahead = np.linalg.norm(route[k:k + 20] - pose[:2], axis=1)
-            k += int(np.argmin(ahead))  # progress along the route only moves forward
-            far = np.flatnonzero(np.linalg.norm(route[k:] - pose[:2], axis=1) >= self.lookahead)
-            target = route[k + far[0]] if len(far) else route[-1]
-            self._routes[id(env)] = (env.world, route, k)
-            error = np.arctan2(target[1] - pose[1], target[0] - pose[0]) - pose[2]
-            error = (error + np.pi) % (2 * np.pi) - np.pi
-            rates = np.asarray(env.config.angular_velocities)
-            actions[n] = int(np.argmin(np.abs(rates - np.clip(self.gain * error, rates.min(), rates.max()))))
+            k += int(np.argmin(np.linalg.norm(route[k:k + 20] - pose[:2], axis=1)))  # only forward
+            self._routes[id(env)] = (world, route, to_go, keep, k)
+
+            sequences, offsets = self._rollouts(env)
+            xy = pose[:2] + offsets @ _rotation(pose[2])  # (S, H, 2) from the believed pose
+            cost = np.zeros(len(sequences))
+            obstacles = sensed_landmarks(env.true_pose, pose, world.landmarks, c.sensing_range)
+            if len(obstacles):
+                gap = np.linalg.norm(xy[:, :, None] - obstacles, axis=-1).min(axis=-1)  # (S, H)
+                cost += 1e3 * np.clip(self.avoid * world.landmark_radius - gap, 0.0, None).sum(axis=1)
+            in_range = np.linalg.norm(xy[:, :, None] - world.landmarks, axis=-1) <= keep
+            cost += 1e2 * (in_range.sum(axis=-1) < c.min_landmarks).sum(axis=1)
+            # the end's place on the route, looked for only a little ahead of
+            # the robot's: a later stretch of route behind a wall may lie nearer
+            off_route = np.linalg.norm(xy[:, -1, None] - route[k:k + self.window], axis=-1)  # (S, window)
+            j = off_route.argmin(axis=1)
+            cost += to_go[k + j] + 2.0 * off_route[np.arange(len(sequences)), j]
+            actions[n] = sequences[int(np.argmin(cost)), 0]
         return actions
