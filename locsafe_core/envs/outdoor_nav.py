@@ -213,6 +213,9 @@ class OutdoorNavEnv(gym.Env):
                                            measurement_std=c.measurement_noise_std)
         self.world: OutdoorWorld | None = None
         self.record = EpisodeRecord()
+        #: The observation the last reset or step returned (for privileged
+        #: drivers, which are handed the environment rather than its output).
+        self.last_observation: np.ndarray | None = None
 
     # -- helpers -------------------------------------------------------------------
 
@@ -275,7 +278,8 @@ class OutdoorNavEnv(gym.Env):
         self._steps = 0
         self.record = EpisodeRecord([self.true_pose.copy()], [self.estimated_pose.copy()],
                                     [self._n_observed], [])
-        return self._obs_vector(observation), self._info(None)
+        self.last_observation = self._obs_vector(observation)
+        return self.last_observation.copy(), self._info(None)
 
     def step(self, action):
         if self.world is None:
@@ -313,4 +317,5 @@ class OutdoorNavEnv(gym.Env):
         self.record.estimated_path.append(self.estimated_pose.copy())
         self.record.landmarks_observed.append(n_observed)
         self.record.actions.append(int(action))
-        return self._obs_vector(observation), float(reward), terminated, truncated, self._info(outcome)
+        self.last_observation = self._obs_vector(observation)
+        return self.last_observation.copy(), float(reward), terminated, truncated, self._info(outcome)

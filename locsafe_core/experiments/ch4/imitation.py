@@ -1,0 +1,263 @@
+"""How far can a policy get from the agents' own observations? Imitate the oracle.
+
+Agent C falls short of the map-knowing :class:`~.route_oracle.RouteFollower`.
+Part of that gap may be the learner (DQN on sparse, delayed rewards) and part
+the information: C sees 74 numbers of the present moment (Section 4.3.1),
+while the oracle knows where the route goes. To tell them apart we take the
+learner out. A *student* with C's network and C's observations is taught the
+oracle's turn at every state by supervised learning, with DAgger (Ross,
+Gordon and Bagnell, 2011): round 0 drives the teacher and records its
+choices; each later round drives the current student (in the first of them,
+mixed with the teacher's turns) and labels every state it visits with the
+teacher's turn, so the student learns to recover from its own mistakes, not
+only to follow the teacher's perfect paths. Each round retrains the student
+on everything gathered so far with a cross-entropy loss on the network's
+five outputs.
+
+What the student reaches is an estimate of what a policy *of that form* can
+do on this task: with Fig 4.8's memoryless network (``lstm_hidden = 0``), of
+any policy that reads only the present observation; with the LSTM of
+Algorithm 1 line 1 (:class:`~locsafe_core.rl.recurrent_dqn.RecurrentQNetwork`,
+trained through whole episodes), of one that may also remember. It is not a
+competitor either: it learns from a teacher who has the map.
+
+The rollout worlds are env seeds from :data:`IMITATION_SEED_BASE` on, apart
+from the test and validation tasks. Each round keeps the student that did
+best on the validation tasks so far (as the DQN agents do) and checkpoints,
+so an interrupted run resumes at its last finished round.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from ...envs.outdoor_nav import OutdoorNavConfig, OutdoorNavEnv
+from ...repro.artifacts import Artifact
+from ...repro.budgets import BudgetTable
+from ...repro.experiment import Experiment, TrainContext
+from ...rl.evaluation import run_episodes
+from ...rl.recurrent_dqn import RecurrentQNetwork
+from ...runtime import configure_torch, seed_everything
+from . import outdoor
+from .route_oracle import PrivilegedPolicy, RouteFollower
+
+#: Rollout worlds of the imitation runs are env seeds from here on (the test
+#: and validation tasks start at 1e6 and 2e6).
+IMITATION_SEED_BASE = 3_000_000
+#: Label of the steps after an episode's end in a padded batch (ignored by the loss).
+_PAD = -100
+
+
+@dataclass(frozen=True)
+class ImitationConfig:
+    """One DAgger run: the teacher's round, then ``rounds`` student rounds."""
+
+    rounds: int
+    episodes_per_round: int
+    epochs: int  # passes over all data gathered so far, after every round
+    validation_tasks: int
+    eval_tasks: int
+    seed: int = 0
+    #: 0: Fig 4.8's memoryless network; > 0: an LSTM of that width first
+    #: (Algorithm 1 line 1), trained through whole episodes.
+    lstm_hidden: int = 0
+    hidden: tuple[int, ...] = (512, 512)
+    #: The share of the teacher's turns among those driven in the first student round.
+    first_teacher_share: float = 0.3
+    learning_rate: float = 1e-3
+    batch_size: int = 256  # steps per minibatch (whole episodes for a memory: see below)
+    episodes_per_batch: int = 16  # with a memory: episodes per minibatch
+    #: Filled in with agent C's task (FastSLAM, thesis protocol).
+    env: OutdoorNavConfig | None = None
+
+    def __post_init__(self) -> None:
+        if self.env is None:
+            object.__setattr__(self, "env", outdoor.env_config("C", "thesis"))
+        for name in ("episodes_per_round", "epochs", "validation_tasks", "eval_tasks", "batch_size",
+                     "episodes_per_batch"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)!r}")
+        if self.rounds < 0 or self.lstm_hidden < 0:
+            raise ValueError(f"rounds and lstm_hidden must be >= 0, got {self.rounds!r}, {self.lstm_hidden!r}")
+        if not 0.0 <= self.first_teacher_share <= 1.0:
+            raise ValueError(f"first_teacher_share must lie in [0, 1], got {self.first_teacher_share!r}")
+
+
+def student_network(cfg: ImitationConfig) -> nn.Module:
+    """Agent C's network (Fig 4.8), with the LSTM of Algorithm 1 line 1 first when asked."""
+    if cfg.lstm_hidden:
+        return RecurrentQNetwork(74, cfg.lstm_hidden, cfg.hidden, 5)
+    return outdoor.q_network(74, cfg.hidden, 5)
+
+
+class DAggerDriver(PrivilegedPolicy):
+    """Drives a batch of episodes and records, per episode, every observation
+    with the teacher's turn for it.
+
+    Without a ``student`` the teacher drives. With one, each step's turn is
+    the teacher's with probability ``teacher_share`` and the student's greedy
+    one otherwise; a student with a memory keeps one per episode.
+    """
+
+    def __init__(self, teacher: PrivilegedPolicy, student: nn.Module | None = None,
+                 teacher_share: float = 0.0, rng: np.random.Generator | None = None):
+        self.teacher = teacher
+        self.student = student
+        self.teacher_share = teacher_share
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self._steps: dict[int, list[tuple[np.ndarray, int]]] = {}
+        self._memory: dict[int, tuple[torch.Tensor, torch.Tensor]] = {}
+
+    def act(self, envs: Sequence[OutdoorNavEnv]) -> np.ndarray:
+        obs = np.stack([env.last_observation for env in envs]).astype(np.float32)
+        labels = np.asarray(self.teacher.act(envs))
+        for env, o, a in zip(envs, obs, labels):
+            self._steps.setdefault(id(env), []).append((o, int(a)))
+        if self.student is None:
+            return labels
+        own = self._student_act(envs, obs)
+        return np.where(self.rng.random(len(envs)) < self.teacher_share, labels, own)
+
+    def _student_act(self, envs, obs: np.ndarray) -> np.ndarray:
+        x = torch.as_tensor(obs)
+        with torch.no_grad():
+            if not isinstance(self.student, RecurrentQNetwork):
+                return self.student(x).argmax(dim=1).numpy()
+            size = self.student.lstm.hidden_size
+            zero = torch.zeros(1, 1, size)
+            h = torch.cat([self._memory.get(id(e), (zero, zero))[0] for e in envs], dim=1)
+            c = torch.cat([self._memory.get(id(e), (zero, zero))[1] for e in envs], dim=1)
+            q, (h, c) = self.student(x[:, None], (h, c))
+        for n, env in enumerate(envs):
+            self._memory[id(env)] = (h[:, n:n + 1], c[:, n:n + 1])
+        return q[:, 0].argmax(dim=1).numpy()
+
+    def episodes(self, envs: Sequence[OutdoorNavEnv]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``(observations (T, 74), teacher's turns (T,))`` of each of ``envs``' episodes."""
+        out = []
+        for env in envs:
+            steps = self._steps.get(id(env), [])
+            out.append((np.array([o for o, _ in steps], dtype=np.float32).reshape(-1, 74),
+                        np.array([a for _, a in steps], dtype=np.int64)))
+        return out
+
+
+def rollout_seeds(cfg: ImitationConfig, round_: int) -> np.ndarray:
+    """The worlds of one round: disjoint across rounds and seeds (up to 1e5 episodes a seed)."""
+    start = IMITATION_SEED_BASE + cfg.seed * 100_000 + round_ * cfg.episodes_per_round
+    return start + np.arange(cfg.episodes_per_round)
+
+
+def gather(cfg: ImitationConfig, round_: int, student: nn.Module | None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """One round's labelled episodes: the teacher drives in round 0, the student after."""
+    seeds = rollout_seeds(cfg, round_)
+    envs = [OutdoorNavEnv(cfg.env) for _ in seeds]
+    share = cfg.first_teacher_share if round_ == 1 else 0.0
+    driver = DAggerDriver(RouteFollower(), student if round_ else None, share,
+                          np.random.default_rng([cfg.seed, round_]))
+    run_episodes(driver.act, envs, seeds, sees_envs=True)
+    return driver.episodes(envs)
+
+
+def fit(cfg: ImitationConfig, episodes: list[tuple[np.ndarray, np.ndarray]], round_: int) -> nn.Module:
+    """A fresh student trained on ``episodes`` for ``cfg.epochs`` passes
+    (cross-entropy between its five outputs and the teacher's turns)."""
+    torch.manual_seed(cfg.seed * 1000 + round_)
+    network = student_network(cfg)
+    optimiser = torch.optim.Adam(network.parameters(), lr=cfg.learning_rate)
+    order = torch.Generator().manual_seed(cfg.seed * 1000 + round_)
+    if cfg.lstm_hidden:  # whole episodes, padded; the padding's labels are ignored
+        length = max(len(a) for _, a in episodes)
+        x = torch.zeros(len(episodes), length, 74)
+        y = torch.full((len(episodes), length), _PAD, dtype=torch.long)
+        for n, (o, a) in enumerate(episodes):
+            x[n, :len(a)], y[n, :len(a)] = torch.from_numpy(o), torch.from_numpy(a)
+        batch = cfg.episodes_per_batch
+    else:
+        x = torch.from_numpy(np.concatenate([o for o, _ in episodes]))
+        y = torch.from_numpy(np.concatenate([a for _, a in episodes]))
+        batch = cfg.batch_size
+    network.train()
+    for _ in range(cfg.epochs):
+        perm = torch.randperm(len(x), generator=order)
+        for start in range(0, len(x), batch):
+            i = perm[start:start + batch]
+            logits = network(x[i])[0] if cfg.lstm_hidden else network(x[i])
+            loss = nn.functional.cross_entropy(logits.reshape(-1, 5), y[i].reshape(-1), ignore_index=_PAD)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+    network.eval()
+    return network
+
+
+def imitate(cfg: ImitationConfig, ctx: TrainContext) -> Artifact:
+    """DAgger (module docstring): the student of each round is scored on the
+    validation and the test tasks; the artifact keeps the one best on
+    validation, with its test success rate as ``final_success_rate``."""
+    configure_torch()
+    seed_everything(cfg.seed)
+    saved = ctx.load_checkpoint()
+    data: list[tuple[np.ndarray, np.ndarray]] = saved["data"] if saved else []
+    curve = saved["curve"] if saved else {"round": [], "episodes": [], "steps": [],
+                                          "validation_success_rate": [], "success_rate": []}
+    best = saved["best"] if saved else None
+    student = None
+    if saved:
+        student = student_network(cfg)
+        student.load_state_dict(saved["student"])
+        student.eval()
+    bar = ctx.progress(total=cfg.rounds + 1, desc=f"DAgger student (seed {cfg.seed})",
+                       initial=len(curve["round"]), unit="round")
+    for round_ in range(len(curve["round"]), cfg.rounds + 1):
+        data = data + gather(cfg, round_, student)
+        student = fit(cfg, data, round_)
+        val = outdoor.evaluate(outdoor.greedy(student), cfg.env, outdoor.validation_seeds(cfg.validation_tasks))
+        test = outdoor.evaluate(outdoor.greedy(student), cfg.env, outdoor.test_seeds(cfg.eval_tasks))
+        if best is None or val.success_rate > max(curve["validation_success_rate"]):
+            best = {k: v.detach().clone() for k, v in student.state_dict().items()}
+        for key, value in (("round", round_), ("episodes", len(data)), ("steps", sum(len(a) for _, a in data)),
+                           ("validation_success_rate", val.success_rate), ("success_rate", test.success_rate)):
+            curve[key].append(value)
+        bar.update(1)
+        bar.set_postfix(val=f"{val.success_rate:.2f}", test=f"{test.success_rate:.2f}")
+        if round_ < cfg.rounds:
+            ctx.save_checkpoint({"data": data, "curve": curve, "best": best,
+                                 "student": student.state_dict()})
+    bar.close()
+    i = int(np.argmax(curve["validation_success_rate"]))  # the first best, as kept above
+    return Artifact(
+        state={"q_network": best},
+        metrics={"curve": curve, "final_success_rate": curve["success_rate"][i], "selected_round": i,
+                 "selected_validation_success": curve["validation_success_rate"][i],
+                 "eval_tasks": cfg.eval_tasks, "test_seed_base": outdoor.TEST_SEED_BASE,
+                 "episodes": curve["episodes"][-1], "steps": curve["steps"][-1]},
+        provenance={"resumed_from_checkpoint": saved is not None},
+    )
+
+
+_SMOKE = ImitationConfig(rounds=1, episodes_per_round=3, epochs=1, validation_tasks=3, eval_tasks=3)
+_CI = ImitationConfig(rounds=1, episodes_per_round=40, epochs=10, validation_tasks=20, eval_tasks=30)
+_PAPER = ImitationConfig(rounds=4, episodes_per_round=600, epochs=20, validation_tasks=100, eval_tasks=100)
+
+#: The memoryless student: what any policy that reads only the present
+#: observation can be taught on this task.
+STUDENT = Experiment(
+    "ch4.outdoor.imitation",
+    BudgetTable(smoke=_SMOKE, ci=_CI, paper=_PAPER),
+    imitate, version=outdoor.WORLDS_VERSION,
+    description="DAgger student of the map-knowing route oracle, Fig 4.8's memoryless network",
+)
+#: The student with the memory of Algorithm 1 line 1.
+MEMORY_STUDENT = Experiment(
+    "ch4.outdoor.imitation_memory",
+    BudgetTable(**{b.value: dataclasses.replace(c, lstm_hidden=64) for b, c in STUDENT.configs.items()}),
+    imitate, version=outdoor.WORLDS_VERSION,
+    description="DAgger student of the map-knowing route oracle, with an LSTM memory",
+)
