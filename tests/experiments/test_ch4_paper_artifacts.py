@@ -12,17 +12,23 @@ import json
 import pytest
 
 from locsafe_core import paths
-from locsafe_core.experiments.ch4 import outdoor
+from locsafe_core.experiments.ch4 import imitation, outdoor
 from locsafe_core.repro.artifacts import Artifact
 
 PAPER = paths.RESULTS_DIR / "paper"
-ARTIFACTS = sorted(p for name in ("ch4.outdoor.agent_a", "ch4.outdoor.agent_c")
+#: The committed Chapter 4a experiments: the DQN agents and the oracle's students.
+EXPERIMENTS = {e.name: e for e in (outdoor.AGENT_A, outdoor.AGENT_C, imitation.STUDENT, imitation.MEMORY_STUDENT)}
+ARTIFACTS = sorted(p for name in EXPERIMENTS
                    for p in (PAPER / name).glob("*") if (p / "manifest.json").is_file())
+
+
+def _paper_config(art: Artifact):
+    return EXPERIMENTS[art.provenance["experiment"]].config("paper", seed=art.provenance["seed"])
 
 
 def test_committed_artifacts_are_current():
     """Every committed agent matches the config the code would ask for now."""
-    experiments = {"ch4.outdoor.agent_a": outdoor.AGENT_A, "ch4.outdoor.agent_c": outdoor.AGENT_C}
+    experiments = EXPERIMENTS
     for path in ARTIFACTS:
         prov = json.loads((path / "provenance.json").read_text())
         exp = experiments[prov["experiment"]]
@@ -33,12 +39,11 @@ def test_committed_artifacts_are_current():
 @pytest.mark.parametrize("path", ARTIFACTS, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_reevaluation_reproduces_recorded_success_rate(path):
     art = Artifact.load(path)
-    agent = art.provenance["config"]["agent"]
-    network = outdoor.load_network(art.state, art.provenance["config"]["hidden"])
+    cfg = _paper_config(art)  # the task it was scored on: its agent's, thesis protocol
+    network = outdoor.load_network(art.state, cfg.hidden)
     n_tasks = art.metrics["eval_tasks"]
     assert art.metrics["test_seed_base"] == outdoor.TEST_SEED_BASE
-    live = outdoor.evaluate(outdoor.greedy(network), outdoor.env_config(agent, "thesis"),
-                            outdoor.test_seeds(n_tasks))
+    live = outdoor.evaluate(outdoor.greedy(network), cfg.env, outdoor.test_seeds(n_tasks))
     recorded = art.metrics["final_success_rate"]
     assert abs(live.success_rate - recorded) <= live.success_standard_error + 1e-12, \
         (live.success_rate, recorded)

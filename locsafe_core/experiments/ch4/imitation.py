@@ -71,7 +71,7 @@ class ImitationConfig:
     #: The share of the teacher's turns among those driven in the first student round.
     first_teacher_share: float = 0.3
     learning_rate: float = 1e-3
-    batch_size: int = 256  # steps per minibatch (whole episodes for a memory: see below)
+    batch_size: int = 256  # steps per minibatch (memoryless student)
     episodes_per_batch: int = 16  # with a memory: episodes per minibatch
     #: Filled in with agent C's task (FastSLAM, thesis protocol).
     env: OutdoorNavConfig | None = None
@@ -172,12 +172,8 @@ def fit(cfg: ImitationConfig, episodes: list[tuple[np.ndarray, np.ndarray]], rou
     network = student_network(cfg)
     optimiser = torch.optim.Adam(network.parameters(), lr=cfg.learning_rate)
     order = torch.Generator().manual_seed(cfg.seed * 1000 + round_)
-    if cfg.lstm_hidden:  # whole episodes, padded; the padding's labels are ignored
-        length = max(len(a) for _, a in episodes)
-        x = torch.zeros(len(episodes), length, 74)
-        y = torch.full((len(episodes), length), _PAD, dtype=torch.long)
-        for n, (o, a) in enumerate(episodes):
-            x[n, :len(a)], y[n, :len(a)] = torch.from_numpy(o), torch.from_numpy(a)
+    if cfg.lstm_hidden:  # whole episodes, each minibatch padded to its longest
+        x, y = [torch.from_numpy(o) for o, _ in episodes], [torch.from_numpy(a) for _, a in episodes]
         batch = cfg.episodes_per_batch
     else:
         x = torch.from_numpy(np.concatenate([o for o, _ in episodes]))
@@ -188,8 +184,13 @@ def fit(cfg: ImitationConfig, episodes: list[tuple[np.ndarray, np.ndarray]], rou
         perm = torch.randperm(len(x), generator=order)
         for start in range(0, len(x), batch):
             i = perm[start:start + batch]
-            logits = network(x[i])[0] if cfg.lstm_hidden else network(x[i])
-            loss = nn.functional.cross_entropy(logits.reshape(-1, 5), y[i].reshape(-1), ignore_index=_PAD)
+            if cfg.lstm_hidden:  # the padding's labels are ignored by the loss
+                obs = nn.utils.rnn.pad_sequence([x[k] for k in i], batch_first=True)
+                target = nn.utils.rnn.pad_sequence([y[k] for k in i], batch_first=True, padding_value=_PAD)
+                logits = network(obs)[0]
+            else:
+                logits, target = network(x[i]), y[i]
+            loss = nn.functional.cross_entropy(logits.reshape(-1, 5), target.reshape(-1), ignore_index=_PAD)
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
@@ -254,10 +255,12 @@ STUDENT = Experiment(
     imitate, version=outdoor.WORLDS_VERSION,
     description="DAgger student of the map-knowing route oracle, Fig 4.8's memoryless network",
 )
-#: The student with the memory of Algorithm 1 line 1.
+#: The student with the memory of Algorithm 1 line 1; four episodes a
+#: minibatch give it as many updates per pass as the memoryless one gets.
 MEMORY_STUDENT = Experiment(
     "ch4.outdoor.imitation_memory",
-    BudgetTable(**{b.value: dataclasses.replace(c, lstm_hidden=64) for b, c in STUDENT.configs.items()}),
+    BudgetTable(**{b.value: dataclasses.replace(c, lstm_hidden=64, episodes_per_batch=4)
+                   for b, c in STUDENT.configs.items()}),
     imitate, version=outdoor.WORLDS_VERSION,
     description="DAgger student of the map-knowing route oracle, with an LSTM memory",
 )
