@@ -76,3 +76,15 @@ def test_bad_imitation_settings_are_refused_by_name():
         _smoke(episodes_per_round=0)
     with pytest.raises(ValueError, match="first_teacher_share"):
         _smoke(first_teacher_share=1.5)
+
+
+def test_agreement_counts_the_steps_where_the_student_turns_as_the_teacher():
+    cfg = _smoke()
+    episodes = [(np.zeros((3, 74), np.float32), np.array([0, 0, 4])),
+                (np.zeros((1, 74), np.float32), np.array([2]))]
+    student = imitation.student_network(cfg)
+    torch.nn.init.zeros_(student[-1].weight)
+    torch.nn.init.zeros_(student[-1].bias)  # argmax 0 everywhere
+    assert imitation.agreement(student, episodes) == pytest.approx(2 / 4)
+    memory = imitation.student_network(_smoke(lstm_hidden=3))
+    assert 0.0 <= imitation.agreement(memory, episodes) <= 1.0

@@ -154,15 +154,22 @@ def rollout_seeds(cfg: ImitationConfig, round_: int) -> np.ndarray:
     return start + np.arange(cfg.episodes_per_round)
 
 
-def gather(cfg: ImitationConfig, round_: int, student: nn.Module | None) -> list[tuple[np.ndarray, np.ndarray]]:
-    """One round's labelled episodes: the teacher drives in round 0, the student after."""
-    seeds = rollout_seeds(cfg, round_)
-    envs = [OutdoorNavEnv(cfg.env) for _ in seeds]
-    share = cfg.first_teacher_share if round_ == 1 else 0.0
-    driver = DAggerDriver(RouteFollower(), student if round_ else None, share,
-                          np.random.default_rng([cfg.seed, round_]))
+def drive(env_config: OutdoorNavConfig, seeds: Sequence[int], student: nn.Module | None = None,
+          teacher_share: float = 0.0, rng: np.random.Generator | None = None
+          ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """One labelled episode per seed, driven by the teacher (no ``student``)
+    or by the student mixed with the teacher (:class:`DAggerDriver`)."""
+    envs = [OutdoorNavEnv(env_config) for _ in seeds]
+    driver = DAggerDriver(RouteFollower(), student, teacher_share, rng)
     run_episodes(driver.act, envs, seeds, sees_envs=True)
     return driver.episodes(envs)
+
+
+def gather(cfg: ImitationConfig, round_: int, student: nn.Module | None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """One round's labelled episodes: the teacher drives in round 0, the student after."""
+    share = cfg.first_teacher_share if round_ == 1 else 0.0
+    return drive(cfg.env, rollout_seeds(cfg, round_), student if round_ else None, share,
+                 np.random.default_rng([cfg.seed, round_]))
 
 
 def fit(cfg: ImitationConfig, episodes: list[tuple[np.ndarray, np.ndarray]], round_: int) -> nn.Module:
@@ -196,6 +203,25 @@ def fit(cfg: ImitationConfig, episodes: list[tuple[np.ndarray, np.ndarray]], rou
             optimiser.step()
     network.eval()
     return network
+
+
+def agreement(network: nn.Module, episodes: list[tuple[np.ndarray, np.ndarray]]) -> float:
+    """Fraction of the steps of ``episodes`` (the teacher's own paths, as
+    :func:`gather` returns for round 0) at which ``network``'s greedy turn is
+    the teacher's; a memory is run through each episode from its start.
+
+    This is open-loop accuracy: the student never drives. Set beside its
+    closed-loop success, it tells a student that cannot tell the teacher's
+    turns apart from one that can, on the teacher's paths, but not on its own.
+    """
+    hits, steps = 0, 0
+    with torch.no_grad():
+        for obs, turns in episodes:
+            x = torch.from_numpy(obs)
+            logits = network(x[None])[0][0] if isinstance(network, RecurrentQNetwork) else network(x)
+            hits += int((logits.argmax(dim=-1).numpy() == turns).sum())
+            steps += len(turns)
+    return hits / max(steps, 1)
 
 
 def imitate(cfg: ImitationConfig, ctx: TrainContext) -> Artifact:

@@ -639,11 +639,11 @@ SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
 EVAL_TASKS = BudgetTable(smoke=4, ci=30, paper=100)
 
 
-def train_agents(budget) -> dict[str, list]:
-    """Agents A and C for the seeds of ``budget``, trained or loaded.
+def train_seeds(experiment: Experiment, budget) -> list:
+    """``experiment`` trained or loaded for each seed of :data:`SEEDS` at ``budget``.
 
-    At ``paper``, the seeds with a committed artifact are loaded; an agent with
-    none falls back (through ``train_or_load``) to the ``ci`` budget and its
+    At ``paper``, the seeds with a committed artifact are loaded; with none,
+    it falls back (through ``train_or_load``) to the ``ci`` budget and its
     ``ci`` seeds, so a book build without committed agents stays short and
     every result says which budget it really ran at.
     """
@@ -651,10 +651,12 @@ def train_agents(budget) -> dict[str, list]:
     from ...repro.budgets import Budget, parse_budget
 
     budget = parse_budget(budget)
-    out: dict[str, list] = {}
-    for name, experiment in (("A", AGENT_A), ("C", AGENT_C)):
-        seeds = SEEDS[budget]
-        if budget is Budget.PAPER:
-            seeds = [s for s in seeds if experiment.is_stored(budget, seed=s)] or SEEDS[Budget.CI]
-        out[name] = [train_or_load(experiment, budget, seed=s) for s in seeds]
-    return out
+    seeds = SEEDS[budget]
+    if budget is Budget.PAPER:
+        seeds = [s for s in seeds if experiment.is_stored(budget, seed=s)] or SEEDS[Budget.CI]
+    return [train_or_load(experiment, budget, seed=s) for s in seeds]
+
+
+def train_agents(budget) -> dict[str, list]:
+    """Agents A and C for the seeds of ``budget``, trained or loaded (:func:`train_seeds`)."""
+    return {"A": train_seeds(AGENT_A, budget), "C": train_seeds(AGENT_C, budget)}
