@@ -14,12 +14,14 @@ only to follow the teacher's perfect paths. Each round retrains the student
 on everything gathered so far with a cross-entropy loss on the network's
 five outputs.
 
-What the student reaches is an estimate of what a policy *of that form* can
-do on this task: with Fig 4.8's memoryless network (``lstm_hidden = 0``), of
-any policy that reads only the present observation; with the LSTM of
-Algorithm 1 line 1 (:class:`~locsafe_core.rl.recurrent_dqn.RecurrentQNetwork`,
-trained through whole episodes), of one that may also remember. It is not a
-competitor either: it learns from a teacher who has the map.
+What the student reaches is what a policy *of that form* learns when told
+the right turn at every state: with Fig 4.8's memoryless network
+(``lstm_hidden = 0``), a policy that reads only the present observation; with
+the LSTM of Algorithm 1 line 1
+(:class:`~locsafe_core.rl.recurrent_dqn.RecurrentQNetwork`, trained through
+whole episodes), one that may also remember. It is a reference, not an upper
+bound: the teacher has the map and never searches for the route, so a
+policy without the map that searches could do better than a copy of it.
 
 The rollout worlds are env seeds from :data:`IMITATION_SEED_BASE` on, apart
 from the test and validation tasks. Each round keeps the student that did
