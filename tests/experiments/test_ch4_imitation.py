@@ -12,14 +12,12 @@ from locsafe_core.envs.outdoor_nav import OutdoorNavEnv
 from locsafe_core.experiments.ch4 import imitation, outdoor
 from locsafe_core.experiments.ch4.route_oracle import RouteFollower
 from locsafe_core.repro import train_or_load
+from locsafe_core.repro.budgets import Budget
 from locsafe_core.rl.evaluation import run_episodes
 from locsafe_core.rl.recurrent_dqn import RecurrentQNetwork
 
 
-
 def _smoke(**changes):
-    from locsafe_core.repro.budgets import Budget
-
     return dataclasses.replace(imitation.STUDENT.config(Budget.SMOKE), **changes)
 
 
@@ -44,9 +42,9 @@ def test_student_rounds_label_the_students_states_with_the_teachers_turns():
     torch.nn.init.zeros_(student[-1].bias)  # always argmax 0: the hardest right turn
     seeds = imitation.rollout_seeds(cfg, 2)
     envs = [OutdoorNavEnv(cfg.env) for _ in seeds]
-    driver = imitation.DAggerDriver(RouteFollower(), student, teacher_share=0.0)
+    driver = imitation.DAggerDriver(RouteFollower(), envs, student, teacher_share=0.0)
     run_episodes(driver.act, envs, seeds, sees_envs=True)
-    for env, (obs, turns) in zip(envs, driver.episodes(envs)):
+    for env, (obs, turns) in zip(envs, driver.episodes()):
         assert env.record.actions == [0] * len(obs)  # the student drove
         assert len(turns) == len(obs) and set(turns) <= set(range(5))
 
@@ -61,8 +59,6 @@ def test_rollout_worlds_are_apart_from_test_and_validation_tasks():
 @pytest.mark.parametrize("lstm_hidden", [0, 4])
 def test_smoke_imitation_trains_and_loads(lstm_hidden):
     experiment = imitation.MEMORY_STUDENT if lstm_hidden else imitation.STUDENT
-    from locsafe_core.repro.budgets import Budget
-
     cfg = experiment.config(Budget.SMOKE, lstm_hidden=lstm_hidden)
     res = train_or_load(experiment, "smoke", lstm_hidden=lstm_hidden)
     assert res.metrics["curve"]["round"] == list(range(cfg.rounds + 1))

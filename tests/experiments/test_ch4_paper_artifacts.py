@@ -28,10 +28,9 @@ def _paper_config(art: Artifact):
 
 def test_committed_artifacts_are_current():
     """Every committed agent matches the config the code would ask for now."""
-    experiments = EXPERIMENTS
     for path in ARTIFACTS:
         prov = json.loads((path / "provenance.json").read_text())
-        exp = experiments[prov["experiment"]]
+        exp = EXPERIMENTS[prov["experiment"]]
         digest = exp.config_hash(exp.config("paper", seed=prov["seed"]))
         assert path.name == digest[:12], f"{path} is stale: the paper config changed since it was trained"
 

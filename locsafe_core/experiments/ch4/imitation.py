@@ -43,7 +43,7 @@ from ...envs.outdoor_nav import OutdoorNavConfig, OutdoorNavEnv
 from ...repro.artifacts import Artifact
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
-from ...rl.evaluation import run_episodes
+from ...rl.evaluation import RecurrentBatchPolicy, run_episodes
 from ...rl.recurrent_dqn import RecurrentQNetwork
 from ...runtime import configure_torch, seed_everything
 from . import outdoor
@@ -99,53 +99,45 @@ def student_network(cfg: ImitationConfig) -> nn.Module:
 
 
 class DAggerDriver(PrivilegedPolicy):
-    """Drives a batch of episodes and records, per episode, every observation
-    with the teacher's turn for it.
+    """Drives one episode in each of ``envs`` and records, per episode, every
+    observation with the teacher's turn for it.
 
     Without a ``student`` the teacher drives. With one, each step's turn is
     the teacher's with probability ``teacher_share`` and the student's greedy
-    one otherwise; a student with a memory keeps one per episode.
+    one (:func:`~.outdoor.greedy`; a memory is kept per episode) otherwise.
     """
 
-    def __init__(self, teacher: PrivilegedPolicy, student: nn.Module | None = None,
-                 teacher_share: float = 0.0, rng: np.random.Generator | None = None):
+    def __init__(self, teacher: PrivilegedPolicy, envs: Sequence[OutdoorNavEnv],
+                 student: nn.Module | None = None, teacher_share: float = 0.0,
+                 rng: np.random.Generator | None = None):
         self.teacher = teacher
-        self.student = student
         self.teacher_share = teacher_share
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        self._steps: dict[int, list[tuple[np.ndarray, int]]] = {}
-        self._memory: dict[int, tuple[torch.Tensor, torch.Tensor]] = {}
+        self._envs = list(envs)
+        self._index = {id(env): n for n, env in enumerate(self._envs)}
+        self._steps: list[list[tuple[np.ndarray, int]]] = [[] for _ in self._envs]
+        self._student = None if student is None else outdoor.greedy(student)
+        if isinstance(self._student, RecurrentBatchPolicy):
+            self._student.begin(len(self._envs))
 
     def act(self, envs: Sequence[OutdoorNavEnv]) -> np.ndarray:
+        idx = np.array([self._index[id(env)] for env in envs])
         obs = np.stack([env.last_observation for env in envs]).astype(np.float32)
         labels = np.asarray(self.teacher.act(envs))
-        for env, o, a in zip(envs, obs, labels):
-            self._steps.setdefault(id(env), []).append((o, int(a)))
-        if self.student is None:
+        for n, o, a in zip(idx, obs, labels):
+            self._steps[n].append((o, int(a)))
+        if self._student is None:
             return labels
-        own = self._student_act(envs, obs)
+        own = (self._student.act(obs, idx) if isinstance(self._student, RecurrentBatchPolicy)
+               else self._student(obs))
         return np.where(self.rng.random(len(envs)) < self.teacher_share, labels, own)
 
-    def _student_act(self, envs, obs: np.ndarray) -> np.ndarray:
-        x = torch.as_tensor(obs)
-        with torch.no_grad():
-            if not isinstance(self.student, RecurrentQNetwork):
-                return self.student(x).argmax(dim=1).numpy()
-            size = self.student.lstm.hidden_size
-            zero = torch.zeros(1, 1, size)
-            h = torch.cat([self._memory.get(id(e), (zero, zero))[0] for e in envs], dim=1)
-            c = torch.cat([self._memory.get(id(e), (zero, zero))[1] for e in envs], dim=1)
-            q, (h, c) = self.student(x[:, None], (h, c))
-        for n, env in enumerate(envs):
-            self._memory[id(env)] = (h[:, n:n + 1], c[:, n:n + 1])
-        return q[:, 0].argmax(dim=1).numpy()
-
-    def episodes(self, envs: Sequence[OutdoorNavEnv]) -> list[tuple[np.ndarray, np.ndarray]]:
-        """``(observations (T, 74), teacher's turns (T,))`` of each of ``envs``' episodes."""
+    def episodes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``(observations (T, obs_dim), teacher's turns (T,))`` of each episode, in ``envs`` order."""
         out = []
-        for env in envs:
-            steps = self._steps.get(id(env), [])
-            out.append((np.array([o for o, _ in steps], dtype=np.float32).reshape(-1, 74),
+        for env, steps in zip(self._envs, self._steps):
+            obs_dim = env.observation_space.shape[0]
+            out.append((np.array([o for o, _ in steps], dtype=np.float32).reshape(-1, obs_dim),
                         np.array([a for _, a in steps], dtype=np.int64)))
         return out
 
@@ -162,9 +154,9 @@ def drive(env_config: OutdoorNavConfig, seeds: Sequence[int], student: nn.Module
     """One labelled episode per seed, driven by the teacher (no ``student``)
     or by the student mixed with the teacher (:class:`DAggerDriver`)."""
     envs = [OutdoorNavEnv(env_config) for _ in seeds]
-    driver = DAggerDriver(RouteFollower(), student, teacher_share, rng)
+    driver = DAggerDriver(RouteFollower(), envs, student, teacher_share, rng)
     run_episodes(driver.act, envs, seeds, sees_envs=True)
-    return driver.episodes(envs)
+    return driver.episodes()
 
 
 def gather(cfg: ImitationConfig, round_: int, student: nn.Module | None) -> list[tuple[np.ndarray, np.ndarray]]:
