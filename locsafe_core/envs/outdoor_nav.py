@@ -85,12 +85,19 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
+from ..planning.search_memory import SearchMemory, SearchMemoryConfig
+from ..repro.provenance import LATER_OPTION
 from ..sim import landmarks as landmark_sensor
 from ..sim import unicycle
 from ..sim.outdoor_world import LAYOUTS, OutdoorWorld, generate_world
 from ..slam.fastslam import FastSlam, FastSlamConfig
 
 OUTCOMES = ("success", "false_arrival", "collision", "lost", "timeout")
+GOAL_INPUTS = ("goal", "waypoint")
+#: With ``goal_input="waypoint"``, a cell of the search memory counts as known
+#: safe when a mapped landmark lies this far inside the sensing range: room
+#: for the error of the mapped positions and for a step's turn.
+KEEP_MARGIN = 0.5
 
 
 @dataclass(frozen=True)
@@ -118,6 +125,13 @@ class OutdoorNavConfig:
     world_size: float = 30.0
     layouts: tuple[str, ...] = LAYOUTS
     goal_distance_scale: float = 10.0  # m; the goal distance is fed divided by this
+    #: What the last two inputs point at (ours): ``"goal"``, the goal relative to
+    #: the estimated pose (Section 4.2.2), or ``"waypoint"``, the point
+    #: ``waypoint_lookahead`` m down the route of the robot's own search memory
+    #: (:mod:`locsafe_core.planning.search_memory`: its FastSLAM map and where it
+    #: has looked), the goal once that close. Rewards and arrival still use the goal.
+    goal_input: str = field(default="goal", metadata=LATER_OPTION)
+    waypoint_lookahead: float = field(default=2.0, metadata=LATER_OPTION)
 
     def __post_init__(self) -> None:
         if self.localisation not in ("fastslam", "ground_truth"):
@@ -133,6 +147,10 @@ class OutdoorNavConfig:
             raise ValueError("n_sectors, max_steps and n_particles must be positive")
         if self.min_landmarks < 0:
             raise ValueError(f"min_landmarks must be >= 0, got {self.min_landmarks!r}")
+        if self.goal_input not in GOAL_INPUTS:
+            raise ValueError(f"goal_input must be one of {GOAL_INPUTS}, got {self.goal_input!r}")
+        if not (np.isfinite(self.waypoint_lookahead) and self.waypoint_lookahead > 0):
+            raise ValueError(f"waypoint_lookahead must be a positive number, got {self.waypoint_lookahead!r}")
         unknown = set(self.layouts) - set(LAYOUTS)
         if unknown or not self.layouts:
             raise ValueError(f"layouts must be a non-empty subset of {LAYOUTS}, got {self.layouts!r}")
@@ -186,6 +204,8 @@ class EpisodeRecord:
     estimated_path: list[np.ndarray] = field(default_factory=list)
     landmarks_observed: list[int] = field(default_factory=list)
     actions: list[int] = field(default_factory=list)
+    #: with ``goal_input="waypoint"``: the waypoint fed at each step
+    waypoints: list[np.ndarray] = field(default_factory=list)
 
 
 class OutdoorNavEnv(gym.Env):
@@ -213,6 +233,9 @@ class OutdoorNavEnv(gym.Env):
                                            measurement_std=c.measurement_noise_std)
         self.world: OutdoorWorld | None = None
         self.record = EpisodeRecord()
+        #: with ``goal_input="waypoint"``: the episode's search memory and its waypoint
+        self.memory: SearchMemory | None = None
+        self.waypoint: np.ndarray | None = None
         #: The observation the last reset or step returned (for privileged
         #: drivers, which are handed the environment rather than its output).
         self.last_observation: np.ndarray | None = None
@@ -225,9 +248,23 @@ class OutdoorNavEnv(gym.Env):
                                        noise_std=self.config.measurement_noise_std,
                                        rng=self.np_random)
 
+    def _remember(self, observation: landmark_sensor.Observation) -> None:
+        """Update the search memory with this step's pose and map and take its waypoint."""
+        if self.memory is None:
+            return
+        if self.slam is not None:
+            mapped = self.slam.landmark_estimate()
+        else:  # ground truth: the landmarks seen so far, where they truly are
+            self._seen[observation.indices] = True
+            mapped = self.world.landmarks[self._seen]
+        self.memory.update(self.estimated_pose, mapped)
+        self.waypoint = self.memory.waypoint(self.world.goal, self.config.waypoint_lookahead)
+        self.record.waypoints.append(self.waypoint.copy())
+
     def _obs_vector(self, observation: landmark_sensor.Observation) -> np.ndarray:
         c = self.config
-        d, beta = relative_goal(self.estimated_pose, self.world.goal)
+        target = self.world.goal if self.memory is None else self.waypoint
+        d, beta = relative_goal(self.estimated_pose, target)
         sectors = sector_observation(observation.measurements, c.n_sectors, c.sensing_range)
         goal = [min(d / c.goal_distance_scale, self.observation_space.high[-2]), beta]
         return np.concatenate([sectors, goal]).astype(np.float32)
@@ -278,6 +315,13 @@ class OutdoorNavEnv(gym.Env):
         self._steps = 0
         self.record = EpisodeRecord([self.true_pose.copy()], [self.estimated_pose.copy()],
                                     [self._n_observed], [])
+        self.memory = None
+        if c.goal_input == "waypoint":
+            self.memory = SearchMemory(world.bounds, SearchMemoryConfig(
+                sensing_range=c.sensing_range, keep_range=c.sensing_range - KEEP_MARGIN,
+                min_landmarks=max(1, c.min_landmarks), obstacle_radius=world.landmark_radius))
+            self._seen = np.zeros(len(world.landmarks), dtype=bool)
+            self._remember(observation)
         self.last_observation = self._obs_vector(observation)
         return self.last_observation.copy(), self._info(None)
 
@@ -317,5 +361,6 @@ class OutdoorNavEnv(gym.Env):
         self.record.estimated_path.append(self.estimated_pose.copy())
         self.record.landmarks_observed.append(n_observed)
         self.record.actions.append(int(action))
+        self._remember(observation)
         self.last_observation = self._obs_vector(observation)
         return self.last_observation.copy(), float(reward), terminated, truncated, self._info(outcome)

@@ -50,11 +50,16 @@ LATER_OPTION = {"hashed_at_default": False}
 
 
 def _hashed_dict(config: Any) -> dict[str, Any]:
+    """The config as hashed: :data:`LATER_OPTION` fields at their default left
+    out, in nested dataclass configs too."""
     values = config_dict(config)
     if is_dataclass(config) and not isinstance(config, type):
         for f in fields(config):
-            if f.metadata.get("hashed_at_default", True) is False and getattr(config, f.name) == f.default:
+            value = getattr(config, f.name)
+            if f.metadata.get("hashed_at_default", True) is False and value == f.default:
                 values.pop(f.name)
+            elif is_dataclass(value) and not isinstance(value, type):
+                values[f.name] = _hashed_dict(value)
     return values
 
 

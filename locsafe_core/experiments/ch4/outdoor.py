@@ -633,6 +633,17 @@ AGENT_C = Experiment(
                    for b in AGENT_A.configs}),
     train, version=WORLDS_VERSION, description="agent C: DQN trained on FastSLAM estimates with r_lost",
 )
+#: Agent C with a search memory (ours): the same DQN, network and rewards, but
+#: the goal input points at the waypoint of the robot's own search memory
+#: (:mod:`locsafe_core.planning.search_memory`), which supplies the history
+#: that Section 4.2.1 asks of an LSTM. Trained from scratch like C.
+AGENT_C_SEARCH = Experiment(
+    "ch4.outdoor.agent_c_search",
+    BudgetTable(**{b.value: dataclasses.replace(AGENT_C.configs[b], env=env_config("C", "thesis", goal_input="waypoint"))
+                   for b in AGENT_C.configs}),
+    train, version=WORLDS_VERSION,
+    description="agent C with a search memory: DQN on FastSLAM with r_lost, its goal input the search waypoint",
+)
 #: Seeds per budget (the issue asks for at least 3 at paper).
 SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
 #: Test tasks per final evaluation (the thesis: 100).
