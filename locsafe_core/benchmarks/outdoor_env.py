@@ -5,7 +5,9 @@
 Times ``OutdoorNavEnv.step`` (100 particles) on a fixed action sequence, and
 the same environment with its filter step replaced by the per-particle loop
 reference of :mod:`locsafe_core.benchmarks.fastslam`, measured in the same
-run. Also the ground-truth variant (no filter) for the cost of the rest.
+run. Also the ground-truth variant (no filter) for the cost of the rest, and
+the step with the search memory's waypoint as the goal input
+(``goal_input="waypoint"``: one memory update and one Dijkstra per step).
 """
 
 from __future__ import annotations
@@ -32,8 +34,8 @@ def _loop_filter(env: OutdoorNavEnv) -> None:
     slam.step = step
 
 
-def _median_step(localisation: str, loop: bool, steps: int, seed: int = 0) -> float:
-    env = OutdoorNavEnv(localisation=localisation, lost_terminates=False)
+def _median_step(localisation: str, loop: bool, steps: int, seed: int = 0, **options) -> float:
+    env = OutdoorNavEnv(localisation=localisation, lost_terminates=False, **options)
     rng = np.random.default_rng(seed)
     times = []
     episode = 0
@@ -56,12 +58,15 @@ def main(steps: int = 2000) -> list[dict]:
     vectorised = _median_step("fastslam", loop=False, steps=steps)
     loop = _median_step("fastslam", loop=True, steps=max(200, steps // 10))
     truth = _median_step("ground_truth", loop=False, steps=steps)
+    searching = _median_step("fastslam", loop=False, steps=steps, goal_input="waypoint")
     rows = [
         {"case": "env step, FastSLAM vectorised (100 particles)", "median_ms": vectorised * 1e3,
          "ratio_vs_loop": loop / vectorised},
         {"case": "env step, FastSLAM per-particle loop", "median_ms": loop * 1e3, "ratio_vs_loop": 1.0},
         {"case": "env step, ground truth (no filter)", "median_ms": truth * 1e3,
          "ratio_vs_loop": loop / truth},
+        {"case": "env step, FastSLAM + search memory (waypoint input)", "median_ms": searching * 1e3,
+         "ratio_vs_loop": loop / searching},
     ]
     report("outdoor_env", rows)
     return rows

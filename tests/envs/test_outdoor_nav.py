@@ -158,3 +158,42 @@ def test_bad_input_is_named():
 def test_relative_goal():
     d, beta = relative_goal(np.array([1.0, 1.0, np.pi / 2]), np.array([1.0, 4.0]))
     assert d == pytest.approx(3.0) and beta == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("localisation", ["fastslam", "ground_truth"])
+def test_waypoint_goal_input_changes_only_what_the_agent_is_told(localisation):
+    # Same seed, same actions: the dynamics, rewards and outcome are those of
+    # the goal-input task; only the last two inputs differ, and they point at
+    # the search memory's waypoint from the estimated pose.
+    plain = OutdoorNavEnv(localisation=localisation)
+    searching = OutdoorNavEnv(localisation=localisation, goal_input="waypoint")
+    check_env(OutdoorNavEnv(localisation=localisation, goal_input="waypoint"), skip_render_check=True)
+    o1, _ = plain.reset(seed=11)
+    o2, _ = searching.reset(seed=11)
+    actions = np.random.default_rng(0).integers(5, size=40)
+    for a in actions:
+        np.testing.assert_array_equal(o1[:-2], o2[:-2])
+        d, beta = relative_goal(searching.estimated_pose, searching.waypoint)
+        np.testing.assert_allclose(o2[-2:], [d / searching.config.goal_distance_scale, beta], rtol=1e-6, atol=1e-6)
+        o1, r1, t1, u1, i1 = plain.step(int(a))
+        o2, r2, t2, u2, i2 = searching.step(int(a))
+        assert (r1, t1, u1, i1["outcome"]) == (r2, t2, u2, i2["outcome"])
+        if t1 or u1:
+            break
+    assert len(searching.record.waypoints) == len(searching.record.true_path)
+    assert plain.memory is None and plain.record.waypoints == []
+
+
+def test_waypoint_is_the_goal_when_it_is_close():
+    world = OutdoorWorld(np.array([[2.0, 3.0], [4.0, 3.0]]), np.array([2.0, 0.0, 0.0]),
+                         np.array([3.5, 0.0]), "yard")
+    env = OutdoorNavEnv(localisation="ground_truth", goal_input="waypoint")
+    env.reset(seed=0, options={"world": world})
+    np.testing.assert_array_equal(env.waypoint, world.goal)
+
+
+def test_bad_goal_input_is_named():
+    with pytest.raises(ValueError, match="goal_input"):
+        OutdoorNavConfig(goal_input="map")
+    with pytest.raises(ValueError, match="waypoint_lookahead"):
+        OutdoorNavConfig(waypoint_lookahead=0.0)

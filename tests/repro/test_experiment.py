@@ -161,6 +161,18 @@ def test_later_option_at_default_keeps_the_hash():
     assert config_hash("x", After()) == config_hash("x", Before())
     assert config_hash("x", After(augment=True)) != config_hash("x", Before())
 
+    # a later option of a config nested in another (the task inside a training config)
+    @dataclass(frozen=True)
+    class RunBefore:
+        task: Before = Before()
+
+    @dataclass(frozen=True)
+    class RunAfter:
+        task: After = After()
+
+    assert config_hash("x", RunAfter()) == config_hash("x", RunBefore())
+    assert config_hash("x", RunAfter(After(augment=True))) != config_hash("x", RunBefore())
+
 
 def test_provenance_records_the_commit_the_run_started_from(monkeypatch):
     from locsafe_core.repro import provenance

@@ -56,51 +56,22 @@ def _rotation(angle: float) -> np.ndarray:
     return np.array([[c, s], [-s, c]])
 
 
-class RouteFollower(PrivilegedPolicy):
-    """Receding-horizon search along the safe route of each environment's world.
+class RolloutDriver(PrivilegedPolicy):
+    """The short receding-horizon search shared by the reference drivers.
 
-    ``range_margin``, ``clearance``: the planned route keeps ``min_landmarks``
-    landmarks within ``sensing_range - range_margin`` and ``clearance``
-    landmark radii from every landmark centre; ``horizon``: turn rates per
-    rollout (all ``len(rates) ** horizon`` sequences are tried); ``avoid``:
-    radius, in landmark radii, of the disc around each sensed landmark that a
-    rollout is penalised for entering; ``keep_margin``: a rollout step is
-    penalised when fewer than ``min_landmarks`` map landmarks lie within
-    ``sensing_range - keep_margin`` of it; ``window``: route points ahead of
-    the robot's place on the route among which a rollout's end is placed.
+    Every sequence of ``horizon`` turn rates is rolled out noise-free from the
+    believed pose; a rollout pays for entering the disc of radius ``avoid``
+    landmark radii round a landmark the robot senses, and for each step at
+    which fewer than ``min_landmarks`` of the given landmarks lie within the
+    given range; subclasses add how far the rollout's end is from the goal.
     """
 
-    def __init__(self, range_margin: float = 0.7, clearance: float = 1.3, horizon: int = 3,
-                 avoid: float = 1.9, keep_margin: float = 0.5, window: int = 12):
+    def __init__(self, horizon: int = 3, avoid: float = 1.9):
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon!r}")
-        self.range_margin = range_margin
-        self.clearance = clearance
         self.horizon = horizon
         self.avoid = avoid
-        self.keep_margin = keep_margin
-        self.window = window
-        self._routes: dict[int, tuple[object, np.ndarray, np.ndarray, float, int]] = {}
         self._offsets: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-
-    def _route(self, env) -> tuple[np.ndarray, np.ndarray, float, int]:
-        """The route of ``env``'s world, its length still to go from each
-        point, the range within which a rollout must keep a landmark, and how
-        far along the route the robot has got."""
-        key = id(env)
-        if key not in self._routes or self._routes[key][0] is not env.world:
-            c = env.config
-            keep = c.sensing_range - self.keep_margin
-            route = safe_route(env.world, c.sensing_range - self.range_margin, c.min_landmarks,
-                               clearance=self.clearance)
-            if route is None:  # the margins closed every route: fall back to none
-                route = safe_route(env.world, c.sensing_range, c.min_landmarks)
-                keep = c.sensing_range  # and ask no margin of the rollouts either
-            if route is None:
-                raise ValueError(f"world {env.world.layout!r} has no safe route to follow")
-            to_go = np.append(np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1)[::-1])[::-1], 0.0)
-            self._routes[key] = (env.world, route, to_go, keep, 0)
-        return self._routes[key][1:]
 
     def _rollouts(self, env) -> tuple[np.ndarray, np.ndarray]:
         """Every turn-rate sequence, ``(S, horizon)`` indices, and the
@@ -121,10 +92,66 @@ class RouteFollower(PrivilegedPolicy):
             self._offsets[key] = (sequences, xy)
         return self._offsets[key]
 
+    def _safety_cost(self, env, xy: np.ndarray, landmarks: np.ndarray, keep: float) -> np.ndarray:
+        """Penalty ``(S,)`` of rollouts ``xy`` ``(S, H, 2)`` (believed frame):
+        entering the avoidance disc of a sensed landmark, and steps with too
+        few of ``landmarks`` within ``keep``."""
+        c, world = env.config, env.world
+        cost = np.zeros(len(xy))
+        obstacles = sensed_landmarks(env.true_pose, env.estimated_pose, world.landmarks, c.sensing_range)
+        if len(obstacles):
+            gap = np.linalg.norm(xy[:, :, None] - obstacles, axis=-1).min(axis=-1)  # (S, H)
+            cost += 1e3 * np.clip(self.avoid * world.landmark_radius - gap, 0.0, None).sum(axis=1)
+        in_range = np.linalg.norm(xy[:, :, None] - landmarks, axis=-1) <= keep
+        return cost + 1e2 * (in_range.sum(axis=-1) < c.min_landmarks).sum(axis=1)
+
+
+class RouteFollower(RolloutDriver):
+    """Receding-horizon search along the safe route of each environment's world.
+
+    ``range_margin``, ``clearance``: the planned route keeps ``min_landmarks``
+    landmarks within ``sensing_range - range_margin`` and ``clearance``
+    landmark radii from every landmark centre; ``horizon``: turn rates per
+    rollout (all ``len(rates) ** horizon`` sequences are tried); ``avoid``:
+    radius, in landmark radii, of the disc around each sensed landmark that a
+    rollout is penalised for entering; ``keep_margin``: a rollout step is
+    penalised when fewer than ``min_landmarks`` map landmarks lie within
+    ``sensing_range - keep_margin`` of it; ``window``: route points ahead of
+    the robot's place on the route among which a rollout's end is placed.
+    """
+
+    def __init__(self, range_margin: float = 0.7, clearance: float = 1.3, horizon: int = 3,
+                 avoid: float = 1.9, keep_margin: float = 0.5, window: int = 12):
+        super().__init__(horizon, avoid)
+        self.range_margin = range_margin
+        self.clearance = clearance
+        self.keep_margin = keep_margin
+        self.window = window
+        self._routes: dict[int, tuple[object, np.ndarray, np.ndarray, float, int]] = {}
+
+    def _route(self, env) -> tuple[np.ndarray, np.ndarray, float, int]:
+        """The route of ``env``'s world, its length still to go from each
+        point, the range within which a rollout must keep a landmark, and how
+        far along the route the robot has got."""
+        key = id(env)
+        if key not in self._routes or self._routes[key][0] is not env.world:
+            c = env.config
+            keep = c.sensing_range - self.keep_margin
+            route = safe_route(env.world, c.sensing_range - self.range_margin, c.min_landmarks,
+                               clearance=self.clearance)
+            if route is None:  # the margins closed every route: fall back to none
+                route = safe_route(env.world, c.sensing_range, c.min_landmarks)
+                keep = c.sensing_range  # and ask no margin of the rollouts either
+            if route is None:
+                raise ValueError(f"world {env.world.layout!r} has no safe route to follow")
+            to_go = np.append(np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1)[::-1])[::-1], 0.0)
+            self._routes[key] = (env.world, route, to_go, keep, 0)
+        return self._routes[key][1:]
+
     def act(self, envs: Sequence) -> np.ndarray:
         actions = np.empty(len(envs), dtype=int)
         for n, env in enumerate(envs):
-            c, world = env.config, env.world
+            world = env.world
             route, to_go, keep, k = self._route(env)
             pose = env.estimated_pose
             k += int(np.argmin(np.linalg.norm(route[k:k + 20] - pose[:2], axis=1)))  # only forward
@@ -132,13 +159,7 @@ class RouteFollower(PrivilegedPolicy):
 
             sequences, offsets = self._rollouts(env)
             xy = pose[:2] + offsets @ _rotation(pose[2])  # (S, H, 2) from the believed pose
-            cost = np.zeros(len(sequences))
-            obstacles = sensed_landmarks(env.true_pose, pose, world.landmarks, c.sensing_range)
-            if len(obstacles):
-                gap = np.linalg.norm(xy[:, :, None] - obstacles, axis=-1).min(axis=-1)  # (S, H)
-                cost += 1e3 * np.clip(self.avoid * world.landmark_radius - gap, 0.0, None).sum(axis=1)
-            in_range = np.linalg.norm(xy[:, :, None] - world.landmarks, axis=-1) <= keep
-            cost += 1e2 * (in_range.sum(axis=-1) < c.min_landmarks).sum(axis=1)
+            cost = self._safety_cost(env, xy, world.landmarks, keep)
             # the end's place on the route, looked for only a little ahead of
             # the robot's: a later stretch of route behind a wall may lie nearer
             off_route = np.linalg.norm(xy[:, -1, None] - route[k:k + self.window], axis=-1)  # (S, window)

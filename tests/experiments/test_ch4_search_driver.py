@@ -1,0 +1,53 @@
+"""The mapless, searching reference driver and agent C with a search memory (Chapter 4 page 3)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from locsafe_core.envs.outdoor_nav import OutdoorNavEnv
+from locsafe_core.experiments.ch4 import outdoor
+from locsafe_core.experiments.ch4.search_driver import SearchDriver
+from locsafe_core.repro import train_or_load
+from locsafe_core.sim.outdoor_world import OutdoorWorld
+
+
+def test_driver_keeps_its_landmarks_and_mostly_arrives_on_fastslam():
+    result = outdoor.evaluate(SearchDriver(), outdoor.env_config("C", "thesis"), outdoor.test_seeds(10))
+    assert result.rate("lost") == 0.0 and result.rate("collision") <= 0.1
+    assert result.success_rate >= 0.6
+
+
+def test_driver_does_not_read_the_map():
+    # Two worlds that agree within sensing range of the robot's path and differ
+    # beyond it: a searcher that uses only what it has sensed drives both alike.
+    wall = np.stack([np.arange(2.0, 20.0, 1.8), np.full(10, 8.0)], axis=1)
+    far = np.stack([np.full(8, 27.0), np.arange(10.0, 24.0, 1.8)], axis=1)  # > 5 m from the path below
+    start, goal = np.array([4.0, 5.5, 0.0]), np.array([16.0, 5.5])
+    actions = []
+    for landmarks in (wall, np.vstack([wall, far])):
+        env = OutdoorNavEnv(outdoor.env_config("A"), control_noise_std=(0.0, 0.0))
+        env.reset(seed=0, options={"world": OutdoorWorld(landmarks, start, goal, "yard")})
+        driver, taken = SearchDriver(), []
+        for _ in range(12):
+            taken.append(int(driver.act([env])[0]))
+            if env.step(taken[-1])[2]:
+                break
+        path = np.array(env.record.true_path)[:, :2]
+        assert np.linalg.norm(path[:, None] - far, axis=-1).min() > env.config.sensing_range  # never sensed
+        actions.append(taken)
+    assert actions[0] == actions[1]
+
+
+def test_search_agent_is_agent_c_with_the_waypoint_input():
+    for budget in ("smoke", "ci", "paper"):
+        c, searching = outdoor.AGENT_C.config(budget), outdoor.AGENT_C_SEARCH.config(budget)
+        assert searching.env.goal_input == "waypoint"
+        assert dataclasses.replace(searching, env=c.env) == c
+
+
+def test_search_agent_smoke_trains_and_is_scored_with_its_waypoints():
+    res = train_or_load(outdoor.AGENT_C_SEARCH, "smoke")
+    assert res.metrics["curve"]["episode"] == [0, 2, 4]
+    assert res.config.env.goal_input == "waypoint"
