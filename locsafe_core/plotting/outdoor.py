@@ -67,3 +67,32 @@ def episode_grid(worlds, records, outcomes, *, ncols: int = 3, show_estimate: bo
         fig.suptitle(suptitle, y=0.995)
     fig.tight_layout(rect=(0, 0, 1, 0.9 if ncols == 1 else 0.93))
     return fig
+
+
+#: Colours of the search memory's cell classes (known safe, unknown, blind, blocked).
+MEMORY_COLORS = ("#cfe8cf", "#ffffff", "#f3c9c0", "#7f8c99")
+
+
+def draw_search_memory(ax: plt.Axes, memory, goal: np.ndarray, *, route_length: float = np.inf) -> None:
+    """A :class:`~locsafe_core.planning.search_memory.SearchMemory` as an image
+    of its cell classes, its mapped landmarks (red crosses) and its route from
+    the robot's last pose to ``goal`` (dashed), over which the caller draws."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    c = memory.config
+    cost = memory.cell_costs()
+    classes = np.select([cost == 1.0, cost == c.unknown_cost, cost == c.blind_cost], [0, 1, 2], 3)
+    h, w = memory.shape
+    x0, y0 = memory.origin
+    extent = (x0, x0 + w * c.resolution, y0, y0 + h * c.resolution)
+    ax.imshow(classes.reshape(h, w), origin="lower", extent=extent, cmap=ListedColormap(MEMORY_COLORS),
+              vmin=0, vmax=3, interpolation="nearest", zorder=0)
+    if len(memory.landmarks):
+        ax.scatter(*memory.landmarks.T, marker="x", color=ESTIMATE_COLOR, s=22, lw=1.1, zorder=4)
+    route = memory.route(memory.pose, goal, route_length)
+    if len(route):
+        ax.plot(*route.T, color="black", ls="--", lw=1.2, zorder=5)
+    ax.legend(handles=[Patch(color=col, ec="0.6", label=lab) for col, lab in zip(
+        MEMORY_COLORS, ("known safe", "unknown", "blind (seen empty)", "blocked"))],
+        loc="lower left", fontsize=7, framealpha=0.8)

@@ -268,3 +268,28 @@ def test_warm_start_begins_from_the_named_memoryless_agent(tmp_path, monkeypatch
         outdoor.warm_start_weights(outdoor.TrainConfig("C", 4, 2, 3, warm_start="absent", **LSTM))
     with pytest.raises(ValueError, match="is a memory network"):
         outdoor.warm_start_weights(outdoor.TrainConfig("C", 4, 2, 3, warm_start="lstm", **LSTM))
+
+
+def test_checkpoints_do_not_pickle_the_progress_bar(monkeypatch):
+    # Inside a notebook the progress bar is a widget that cannot be pickled;
+    # a checkpoint must not drag it in through the epsilon schedule's closure.
+    import threading
+
+    from locsafe_core.repro.experiment import TrainContext
+
+    class Bar:
+        def __init__(self, **_):
+            self.lock = threading.Lock()  # unpicklable, as a widget is
+
+        def update(self, n=1):
+            pass
+
+        def set_postfix(self, **_):
+            pass
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(TrainContext, "progress", lambda self, **kw: Bar(**kw))
+    res = train_or_load(outdoor.AGENT_A, "smoke", seed=7)  # smoke checkpoints every 2 episodes
+    assert res.metrics["episodes"] == 4

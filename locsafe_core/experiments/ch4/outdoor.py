@@ -375,7 +375,10 @@ class _SB3Learner:
         return network
 
     def save(self, directory) -> None:
-        self.model.save(directory / "model.zip")
+        # The schedule's epsilon function closes over the callback and its hooks
+        # (a progress bar that cannot be pickled inside a notebook); it is set
+        # afresh when training resumes, so it is not saved.
+        self.model.save(directory / "model.zip", exclude=["exploration_schedule"])
         self.model.save_replay_buffer(directory / "replay.pkl")
 
     def learn(self, resumed: bool) -> None:

@@ -15,7 +15,7 @@ import numpy as np
 from ...envs.outdoor_nav import OutdoorNavConfig, OutdoorNavEnv, relative_goal
 from ...plotting.curves import plot_mean_band
 from ...plotting.diagrams import Arrow, Box, draw_block_diagram, draw_network
-from ...plotting.outdoor import draw_episode, draw_world, episode_grid
+from ...plotting.outdoor import draw_episode, draw_search_memory, draw_world, episode_grid
 from ...sim.outdoor_world import generate_world, safe_route, straight_line_blind_fraction
 from ...slam.trilateration import likelihood_modes, range_log_likelihood
 from . import outdoor
@@ -374,4 +374,53 @@ def divergence_figure(evaluation: outdoor.Evaluation, diverged: Pick, wrong: Pic
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncol=5, frameon=False, fontsize=8)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return fig
+
+
+def detour_ratio(record, world) -> float:
+    """Length of the true path over the straight start-goal distance."""
+    path = np.asarray(record.true_path)[:, :2]
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
+                 / max(np.linalg.norm(world.goal - world.start[:2]), 1e-9))
+
+
+def search_memory_figure(network, config: OutdoorNavConfig, seed: int,
+                         moments: Sequence[float] = (0.2, 0.5, 1.0)) -> plt.Figure:
+    """Agent C with a search memory on task ``seed``: the memory at the given
+    fractions of the episode (cell classes, mapped landmarks, its route), the
+    path driven so far (true, blue; estimated, red dashed) and the waypoint."""
+    from ...planning.search_memory import SearchMemory
+
+    if config.goal_input != "waypoint":
+        raise ValueError(f"the task must feed the search waypoint (goal_input='waypoint'), "
+                         f"got goal_input={config.goal_input!r}")
+    env = OutdoorNavEnv(config)
+    obs, _ = env.reset(seed=seed)
+    act = outdoor.greedy(network)
+    snapshots = [(env.memory.observed.copy(), env.memory.landmarks.copy(), env.estimated_pose.copy())]
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(int(act(obs[None])[0]))
+        snapshots.append((env.memory.observed.copy(), env.memory.landmarks.copy(), env.estimated_pose.copy()))
+        done = terminated or truncated
+    fig, axes = plt.subplots(1, len(moments), figsize=(4.4 * len(moments), 4.6), squeeze=False)
+    record, world = env.record, env.world
+    for ax, moment in zip(axes[0], moments):
+        k = int(round(moment * (len(snapshots) - 1)))
+        observed, landmarks, pose = snapshots[k]
+        memory = SearchMemory(world.bounds, env.memory.config)
+        memory.observed = observed
+        memory.update(pose, landmarks)
+        draw_search_memory(ax, memory, world.goal)
+        true, est = np.asarray(record.true_path[:k + 1]), np.asarray(record.estimated_path[:k + 1])
+        ax.plot(*true[:, :2].T, color="tab:blue", lw=1.5)
+        ax.plot(*est[:, :2].T, color="tab:red", lw=1.0, ls="--")
+        ax.plot(*true[-1, :2], "o", color="tab:green", ms=7, mec="darkgreen", zorder=7)
+        ax.plot(*record.waypoints[k], "D", color="black", ms=5, zorder=7)
+        ax.plot(*world.goal, "*", color="tab:blue", ms=14, mec="navy", zorder=7)
+        x0, x1, y0, y1 = world.bounds
+        ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal", xlabel="x (m)", ylabel="y (m)")
+        ax.set_title(f"step {k} of {len(snapshots) - 1}" + (f": {info['outcome'].replace('_', ' ')}"
+                                                          if k == len(snapshots) - 1 else ""), fontsize=10)
+    fig.tight_layout()
     return fig
