@@ -51,3 +51,19 @@ def test_search_agent_smoke_trains_and_is_scored_with_its_waypoints():
     res = train_or_load(outdoor.AGENT_C_SEARCH, "smoke")
     assert res.metrics["curve"]["episode"] == [0, 2, 4]
     assert res.config.env.goal_input == "waypoint"
+
+
+def test_search_memory_figure_draws_three_moments_and_needs_the_waypoint_task():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import pytest
+
+    from locsafe_core.experiments.ch4 import outdoor_figures
+
+    network = outdoor.q_network()
+    config = outdoor.env_config("C", "thesis", goal_input="waypoint", max_steps=12)
+    fig = outdoor_figures.search_memory_figure(network, config, int(outdoor.test_seeds(1)[0]))
+    assert len(fig.axes) == 3 and fig.axes[-1].get_title().startswith("step ")
+    with pytest.raises(ValueError, match="goal_input"):
+        outdoor_figures.search_memory_figure(network, outdoor.env_config("C"), 0)
