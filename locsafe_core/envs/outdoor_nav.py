@@ -85,8 +85,8 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
+from ..config_fields import LATER_OPTION
 from ..planning.search_memory import SearchMemory, SearchMemoryConfig
-from ..repro.provenance import LATER_OPTION
 from ..sim import landmarks as landmark_sensor
 from ..sim import unicycle
 from ..sim.outdoor_world import LAYOUTS, OutdoorWorld, generate_world

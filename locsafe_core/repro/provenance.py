@@ -17,6 +17,7 @@ from dataclasses import asdict, fields, is_dataclass
 from importlib import metadata
 from typing import Any
 
+from ..config_fields import LATER_OPTION  # noqa: F401  (re-exported for the experiment configs)
 from ..paths import REPO_ROOT
 
 TRACKED_PACKAGES = (
@@ -40,13 +41,6 @@ def config_dict(config: Any) -> dict[str, Any]:
     if isinstance(config, dict):
         return dict(config)
     raise TypeError(f"config must be a dataclass instance or dict, got {type(config).__name__}")
-
-
-#: Metadata for a dataclass config field added after artifacts were stored:
-#: ``field(default=..., metadata=LATER_OPTION)``. At its default the field is
-#: left out of the config hash, so the stored artifacts stay valid; set to
-#: anything else, it is hashed like every other field.
-LATER_OPTION = {"hashed_at_default": False}
 
 
 def _hashed_dict(config: Any) -> dict[str, Any]:
