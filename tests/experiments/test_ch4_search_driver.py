@@ -43,8 +43,9 @@ def test_driver_does_not_read_the_map():
 def test_search_agent_is_agent_c_with_the_waypoint_input():
     for budget in ("smoke", "ci", "paper"):
         c, searching = outdoor.AGENT_C.config(budget), outdoor.AGENT_C_SEARCH.config(budget)
-        assert searching.env.goal_input == "waypoint"
-        assert dataclasses.replace(searching, env=c.env) == c
+        assert searching.env == dataclasses.replace(c.env, goal_input="waypoint")
+        shorter = dict(episodes=c.episodes, eval_every=c.eval_every) if budget == "ci" else {}
+        assert dataclasses.replace(searching, env=c.env, **shorter) == c
 
 
 def test_search_agent_smoke_trains_and_is_scored_with_its_waypoints():

@@ -640,9 +640,14 @@ AGENT_C = Experiment(
 #: the goal input points at the waypoint of the robot's own search memory
 #: (:mod:`locsafe_core.planning.search_memory`), which supplies the history
 #: that Section 4.2.1 asks of an LSTM. Trained from scratch like C.
+#: At ci it trains for a third of C's episodes: its survivors drive longer
+#: episodes, each step also updates the memory, and the Chapter 4a pages must
+#: stay inside issue 4's 4-minute ci limit (ci checks the pipeline, not the rate).
+_SEARCH_CI = dict(episodes=100, eval_every=50)
 AGENT_C_SEARCH = Experiment(
     "ch4.outdoor.agent_c_search",
-    BudgetTable(**{b.value: dataclasses.replace(AGENT_C.configs[b], env=env_config("C", "thesis", goal_input="waypoint"))
+    BudgetTable(**{b.value: dataclasses.replace(AGENT_C.configs[b], env=env_config("C", "thesis", goal_input="waypoint"),
+                                                **(_SEARCH_CI if b.value == "ci" else {}))
                    for b in AGENT_C.configs}),
     train, version=WORLDS_VERSION,
     description="agent C with a search memory: DQN on FastSLAM with r_lost, its goal input the search waypoint",
