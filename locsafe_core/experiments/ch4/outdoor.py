@@ -623,7 +623,7 @@ AGENT_A = Experiment(
                           replay_buffer=5_000, checkpoint_every=2),
         # ci: one gradient step per control period keeps the Chapter 4a pages inside
         # issue 4's 4-minute ci limit
-        ci=TrainConfig("A", episodes=300, eval_every=100, eval_tasks=20, epsilon_decay=0.99,
+        ci=TrainConfig("A", episodes=250, eval_every=125, eval_tasks=20, epsilon_decay=0.99,
                        replay_buffer=100_000, batch_size=64, validation_tasks=20, gradient_steps=1,
                        loss="mse"),
         paper=TrainConfig("A", episodes=3000, eval_every=250, **_BASE),
@@ -640,10 +640,11 @@ AGENT_C = Experiment(
 #: the goal input points at the waypoint of the robot's own search memory
 #: (:mod:`locsafe_core.planning.search_memory`), which supplies the history
 #: that Section 4.2.1 asks of an LSTM. Trained from scratch like C.
-#: At ci it trains for a third of C's episodes: its survivors drive longer
-#: episodes, each step also updates the memory, and the Chapter 4a pages must
-#: stay inside issue 4's 4-minute ci limit (ci checks the pipeline, not the rate).
-_SEARCH_CI = dict(episodes=100, eval_every=50)
+#: At ci it trains for a quarter of C's episodes, evaluated at the start and the
+#: end only: its survivors drive longer episodes, each step also updates the
+#: memory, and the Chapter 4a pages must stay inside issue 4's 4-minute ci
+#: limit (ci checks the pipeline, not the rate).
+_SEARCH_CI = dict(episodes=60, eval_every=60)
 AGENT_C_SEARCH = Experiment(
     "ch4.outdoor.agent_c_search",
     BudgetTable(**{b.value: dataclasses.replace(AGENT_C.configs[b], env=env_config("C", "thesis", goal_input="waypoint"),
