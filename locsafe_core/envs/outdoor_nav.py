@@ -79,6 +79,7 @@ pose is constrained up to a rotation about it). A stricter threshold of 2
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
@@ -98,6 +99,16 @@ GOAL_INPUTS = ("goal", "waypoint")
 #: safe when a mapped landmark lies this far inside the sensing range: room
 #: for the error of the mapped positions and for a step's turn.
 KEEP_MARGIN = 0.5
+
+
+def search_memory_config(config: "OutdoorNavConfig", obstacle_radius: float,
+                         base: SearchMemoryConfig = SearchMemoryConfig()) -> SearchMemoryConfig:
+    """``base`` with the ranges of task ``config``: its sensing range, known
+    safe within :data:`KEEP_MARGIN` of it, its landmark threshold (at least 1)
+    and obstacle radius."""
+    return dataclasses.replace(base, sensing_range=config.sensing_range,
+                               keep_range=config.sensing_range - KEEP_MARGIN,
+                               min_landmarks=max(1, config.min_landmarks), obstacle_radius=obstacle_radius)
 
 
 @dataclass(frozen=True)
@@ -248,16 +259,21 @@ class OutdoorNavEnv(gym.Env):
                                        noise_std=self.config.measurement_noise_std,
                                        rng=self.np_random)
 
+    def mapped_landmarks(self) -> np.ndarray:
+        """The landmarks the robot has mapped so far, ``(K, 2)``: FastSLAM's
+        estimates, or with the true pose the true positions of those seen."""
+        if self.slam is None:
+            return self.world.landmarks[self._seen]
+        mapped = self.slam.landmark_estimate()
+        return mapped[np.all(np.isfinite(mapped), axis=1)]
+
     def _remember(self, observation: landmark_sensor.Observation) -> None:
-        """Update the search memory with this step's pose and map and take its waypoint."""
+        """Note which landmarks were seen; with a search memory, update it with
+        this step's pose and map and take its waypoint."""
+        self._seen[observation.indices] = True
         if self.memory is None:
             return
-        if self.slam is not None:
-            mapped = self.slam.landmark_estimate()
-        else:  # ground truth: the landmarks seen so far, where they truly are
-            self._seen[observation.indices] = True
-            mapped = self.world.landmarks[self._seen]
-        self.memory.update(self.estimated_pose, mapped)
+        self.memory.update(self.estimated_pose, self.mapped_landmarks())
         self.waypoint = self.memory.waypoint(self.world.goal, self.config.waypoint_lookahead)
         self.record.waypoints.append(self.waypoint.copy())
 
@@ -315,13 +331,11 @@ class OutdoorNavEnv(gym.Env):
         self._steps = 0
         self.record = EpisodeRecord([self.true_pose.copy()], [self.estimated_pose.copy()],
                                     [self._n_observed], [])
+        self._seen = np.zeros(len(world.landmarks), dtype=bool)
         self.memory = None
         if c.goal_input == "waypoint":
-            self.memory = SearchMemory(world.bounds, SearchMemoryConfig(
-                sensing_range=c.sensing_range, keep_range=c.sensing_range - KEEP_MARGIN,
-                min_landmarks=max(1, c.min_landmarks), obstacle_radius=world.landmark_radius))
-            self._seen = np.zeros(len(world.landmarks), dtype=bool)
-            self._remember(observation)
+            self.memory = SearchMemory(world.bounds, search_memory_config(c, world.landmark_radius))
+        self._remember(observation)
         self.last_observation = self._obs_vector(observation)
         return self.last_observation.copy(), self._info(None)
 

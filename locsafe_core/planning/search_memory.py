@@ -9,7 +9,9 @@ history, built from nothing the robot lacks: its own pose estimate and the
 landmarks its own FastSLAM has mapped so far (Eq 3.30's map ``m``). It keeps a
 grid over the arena in which each cell is
 
-- *blocked*: within ``clearance`` obstacle radii of a mapped landmark;
+- *blocked*: within ``clearance`` obstacle radii of a mapped landmark (a
+  route crosses such cells only where there is no other way, see
+  :meth:`SearchMemory.cost_to_go`);
 - *known safe*: at least ``min_landmarks`` mapped landmarks lie within
   ``keep_range`` of it, so a robot there keeps localising;
 - *blind*: it has been within sensing range of the robot, yet it is not
@@ -43,8 +45,9 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-#: Edge weight that stands for "no way through": large enough that no route of
-#: finite cells can reach it on a grid of this size, small enough to stay exact.
+#: Cost per metre of a blocked cell: far above that of any route over free
+#: cells on a grid of this size (at most a few times 1e4), so a route crosses
+#: blocked cells only where there is no other way.
 _BLOCKED = 1e9
 _NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))
 
@@ -171,7 +174,7 @@ class SearchMemory:
         return cells[close], dist[close]
 
     def cell_costs(self) -> np.ndarray:
-        """Cost per metre of each cell ``(H*W,)``; blocked cells get a huge cost."""
+        """Cost per metre of each cell ``(H*W,)``; blocked cells cost ``_BLOCKED``."""
         c = self.config
         blocked = np.zeros(self.n_cells, dtype=bool)
         if len(self.landmarks):
@@ -187,9 +190,16 @@ class SearchMemory:
         return np.where(blocked, _BLOCKED, cost)
 
     def cost_to_go(self, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cheapest cost from every cell to ``goal`` ``(2,)``, ``(H*W,)`` with
-        ``inf`` where only blocked cells lead, and each cell's next cell
-        towards the goal (``-1`` at the goal and where unreachable)."""
+        """Cheapest cost from every cell to ``goal`` ``(2,)``, ``(H*W,)``, and
+        each cell's next cell towards the goal (``-1`` at the goal and where
+        unreachable).
+
+        Blocked cells are a steep cost, not a wall: a route that must cross
+        less than about a metre of them (a mapped landmark estimated within
+        clearance of the goal, a pocket the robot has driven into) is kept,
+        at a cost far above any free route; a cell whose cheapest route
+        crosses more than that (costs ``_BLOCKED`` or more) reads as
+        unreachable, ``inf``."""
         goal = np.asarray(goal, dtype=float)[:2]
         key = (float(goal[0]), float(goal[1]))
         if self._field is None or self._field[0] != key:

@@ -22,7 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ...envs.outdoor_nav import KEEP_MARGIN
+from ...envs.outdoor_nav import search_memory_config
 from ...planning.search_memory import SearchMemory, SearchMemoryConfig
 from .route_oracle import RolloutDriver, _rotation
 
@@ -31,45 +31,30 @@ class SearchDriver(RolloutDriver):
     """Receding-horizon search down the cost-to-go of each episode's search memory.
 
     ``memory``: the memory's grid and costs (its ranges are set from each
-    task's sensing range and ``keep_margin``); ``horizon``, ``avoid``: as for
-    :class:`~.route_oracle.RolloutDriver`.
+    task, as the environment sets its own:
+    :func:`~locsafe_core.envs.outdoor_nav.search_memory_config`);
+    ``horizon``, ``avoid``: as for :class:`~.route_oracle.RolloutDriver`.
     """
 
     def __init__(self, memory: SearchMemoryConfig = SearchMemoryConfig(), horizon: int = 3,
-                 avoid: float = 1.9, keep_margin: float = KEEP_MARGIN):
+                 avoid: float = 1.9):
         super().__init__(horizon, avoid)
         self.memory_config = memory
-        self.keep_margin = keep_margin
         self._memories: dict[int, tuple[object, SearchMemory]] = {}
 
     def memory(self, env) -> SearchMemory:
         """The search memory of ``env``'s current episode (a new one per world)."""
         key = id(env)
         if key not in self._memories or self._memories[key][0] is not env.world:
-            c = env.config
-            config = SearchMemoryConfig(**{
-                **self.memory_config.__dict__, "sensing_range": c.sensing_range,
-                "keep_range": c.sensing_range - self.keep_margin,
-                "min_landmarks": max(1, c.min_landmarks), "obstacle_radius": env.world.landmark_radius})
+            config = search_memory_config(env.config, env.world.landmark_radius, self.memory_config)
             self._memories[key] = (env.world, SearchMemory(env.world.bounds, config))
         return self._memories[key][1]
-
-    @staticmethod
-    def mapped_landmarks(env) -> np.ndarray:
-        """The landmarks the robot has mapped, ``(K, 2)``: FastSLAM's estimates
-        (with the true pose, the true positions of the landmarks seen so far)."""
-        if env.slam is not None:
-            mapped = env.slam.landmark_estimate()
-            return mapped[np.all(np.isfinite(mapped), axis=1)]
-        seen = np.any([np.linalg.norm(env.world.landmarks - p[:2], axis=1) <= env.config.sensing_range
-                       for p in env.record.true_path], axis=0)
-        return env.world.landmarks[seen]
 
     def act(self, envs: Sequence) -> np.ndarray:
         actions = np.empty(len(envs), dtype=int)
         for n, env in enumerate(envs):
             memory, pose = self.memory(env), env.estimated_pose
-            mapped = self.mapped_landmarks(env)
+            mapped = env.mapped_landmarks()
             memory.update(pose, mapped)
             to_go, _ = memory.cost_to_go(env.world.goal)
 
