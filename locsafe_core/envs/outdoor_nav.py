@@ -143,6 +143,13 @@ class OutdoorNavConfig:
     #: has looked), the goal once that close. Rewards and arrival still use the goal.
     goal_input: str = field(default="goal", metadata=LATER_OPTION)
     waypoint_lookahead: float = field(default=2.0, metadata=LATER_OPTION)
+    #: Cell size of the search memory's grid, m (ours; with ``goal_input="waypoint"``).
+    memory_resolution: float = field(default=0.5, metadata=LATER_OPTION)
+    #: What Eq 4.1's d_t is measured to (ours): ``"goal"``, the thesis's goal
+    #: distance, or ``"waypoint"``, the distance to the waypoint the agent was
+    #: shown at the previous step (needs ``goal_input="waypoint"``; see
+    #: :meth:`OutdoorNavEnv.step`). Arrival and success still use the goal.
+    progress_to: str = field(default="goal", metadata=LATER_OPTION)
 
     def __post_init__(self) -> None:
         if self.localisation not in ("fastslam", "ground_truth"):
@@ -160,8 +167,14 @@ class OutdoorNavConfig:
             raise ValueError(f"min_landmarks must be >= 0, got {self.min_landmarks!r}")
         if self.goal_input not in GOAL_INPUTS:
             raise ValueError(f"goal_input must be one of {GOAL_INPUTS}, got {self.goal_input!r}")
-        if not (np.isfinite(self.waypoint_lookahead) and self.waypoint_lookahead > 0):
-            raise ValueError(f"waypoint_lookahead must be a positive number, got {self.waypoint_lookahead!r}")
+        for name in ("waypoint_lookahead", "memory_resolution"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if self.progress_to not in GOAL_INPUTS:
+            raise ValueError(f"progress_to must be one of {GOAL_INPUTS}, got {self.progress_to!r}")
+        if self.progress_to == "waypoint" and self.goal_input != "waypoint":
+            raise ValueError(f"progress_to='waypoint' needs goal_input='waypoint', got {self.goal_input!r}")
         unknown = set(self.layouts) - set(LAYOUTS)
         if unknown or not self.layouts:
             raise ValueError(f"layouts must be a non-empty subset of {LAYOUTS}, got {self.layouts!r}")
@@ -334,7 +347,8 @@ class OutdoorNavEnv(gym.Env):
         self._seen = np.zeros(len(world.landmarks), dtype=bool)
         self.memory = None
         if c.goal_input == "waypoint":
-            self.memory = SearchMemory(world.bounds, search_memory_config(c, world.landmark_radius))
+            base = SearchMemoryConfig(resolution=c.memory_resolution)
+            self.memory = SearchMemory(world.bounds, search_memory_config(c, world.landmark_radius, base))
         self._remember(observation)
         self.last_observation = self._obs_vector(observation)
         return self.last_observation.copy(), self._info(None)
@@ -365,6 +379,12 @@ class OutdoorNavEnv(gym.Env):
         elif self._distance < c.goal_radius:
             truly_there = np.linalg.norm(self.world.goal - self.true_pose[:2]) < c.success_radius
             reward, outcome = c.r_goal, "success" if truly_there else "false_arrival"
+        elif c.progress_to == "waypoint":
+            # d_{t-1} and d_t both to the waypoint shown at t-1: the step's progress towards what
+            # the agent was asked to reach, at most the distance driven, however the route moves
+            shown = self.waypoint
+            before = np.linalg.norm(shown - self.record.estimated_path[-1][:2])
+            reward = c.distance_factor * float(before - np.linalg.norm(shown - self.estimated_pose[:2]))
         else:
             reward = c.distance_factor * (previous - self._distance)
         terminated = outcome is not None

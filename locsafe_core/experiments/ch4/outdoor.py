@@ -653,6 +653,21 @@ AGENT_C_SEARCH = Experiment(
     train, version=WORLDS_VERSION,
     description="agent C with a search memory: DQN on FastSLAM with r_lost, its goal input the search waypoint",
 )
+#: Agent C following the route of its search memory (ours): agent C with a
+#: search memory as above, but rewarded, by Eq 4.1's progress term, for
+#: closing in on the waypoint it was shown rather than on the goal
+#: (``progress_to="waypoint"``), so that the reward pays for what the input
+#: asks; the memory's grid is 1 m (``memory_resolution``), which steps about
+#: twice as fast as 0.5 m and lost the search driver nothing on validation tasks.
+AGENT_C_ROUTE = Experiment(
+    "ch4.outdoor.agent_c_route",
+    BudgetTable(**{b.value: dataclasses.replace(
+        AGENT_C_SEARCH.configs[b],
+        env=env_config("C", "thesis", goal_input="waypoint", progress_to="waypoint", memory_resolution=1.0))
+        for b in AGENT_C_SEARCH.configs}),
+    train, version=WORLDS_VERSION,
+    description="agent C following its search memory: waypoint input, rewarded for progress towards the waypoint",
+)
 #: Seeds per budget (the issue asks for at least 3 at paper).
 SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
 #: Test tasks per final evaluation (the thesis: 100).
