@@ -14,6 +14,13 @@ Reward (thesis Eq 4.1), checked in this order:
     r_goal       if the estimated goal distance is below d_gmin
     f (d_{t-1} - d_t) otherwise (d from the estimated pose).
 
+With ``goal_input="waypoint"`` and ``progress_to="waypoint"`` (ours), d_{t-1}
+and d_t are both distances to the waypoint the agent was shown at t-1, so the
+progress term pays for closing in on what the input asked for. It is then no
+longer a difference of one potential (the waypoint moves on), but no step can
+earn more than f times the distance it drove, and once the waypoint is the
+goal it is Eq 4.1's term again.
+
 The episode ends at the goal when the robot *believes* it is there
 (estimated position within d_gmin); it is a **success only if the true
 position is within ``success_radius``** of the goal too, otherwise a *false

@@ -192,8 +192,54 @@ def test_waypoint_is_the_goal_when_it_is_close():
     np.testing.assert_array_equal(env.waypoint, world.goal)
 
 
+@pytest.mark.parametrize("localisation", ["fastslam", "ground_truth"])
+def test_progress_to_waypoint_pays_for_closing_in_on_the_waypoint_shown(localisation):
+    # Eq 4.1's progress term with d measured to the waypoint of the previous
+    # input; everything else (dynamics, arrival, the terminal rewards) as before.
+    env = OutdoorNavEnv(localisation=localisation, goal_input="waypoint", progress_to="waypoint",
+                        memory_resolution=1.0)
+    plain = OutdoorNavEnv(localisation=localisation, goal_input="waypoint", memory_resolution=1.0)
+    check_env(OutdoorNavEnv(goal_input="waypoint", progress_to="waypoint"), skip_render_check=True)
+    assert env.reset(seed=12)[0].tolist() == plain.reset(seed=12)[0].tolist()
+    assert env.memory.config.resolution == 1.0
+    f = env.config.distance_factor
+    for a in np.random.default_rng(1).integers(5, size=60):
+        shown, before = env.waypoint.copy(), env.estimated_pose[:2].copy()
+        _, r, term, trunc, info = env.step(int(a))
+        _, r_plain, term_p, trunc_p, info_p = plain.step(int(a))
+        assert (term, trunc, info["outcome"]) == (term_p, trunc_p, info_p["outcome"])
+        after = env.estimated_pose[:2]
+        if info["outcome"] in (None, "timeout"):
+            expected = f * (np.linalg.norm(shown - before) - np.linalg.norm(shown - after))
+            assert r == pytest.approx(expected)
+            assert abs(r) <= f * np.linalg.norm(after - before) + 1e-9  # never more than the distance driven
+        else:
+            assert r == r_plain
+        if term or trunc:
+            break
+
+
+def test_progress_to_waypoint_is_eq_4_1_once_the_waypoint_is_the_goal():
+    world = OutdoorWorld(np.array([[2.0, 3.0], [4.0, 3.0], [6.0, 3.0]]), np.array([2.0, 0.0, 0.0]),
+                         np.array([3.8, 0.0]), "yard")
+    env = OutdoorNavEnv(localisation="ground_truth", goal_input="waypoint", progress_to="waypoint")
+    plain = OutdoorNavEnv(localisation="ground_truth")
+    env.reset(seed=0, options={"world": world})
+    plain.reset(seed=0, options={"world": world})
+    np.testing.assert_array_equal(env.waypoint, world.goal)
+    _, r, *_ = env.step(2)
+    _, r_plain, *_ = plain.step(2)
+    assert r == pytest.approx(r_plain) and r > 0
+
+
 def test_bad_goal_input_is_named():
     with pytest.raises(ValueError, match="goal_input"):
         OutdoorNavConfig(goal_input="map")
     with pytest.raises(ValueError, match="waypoint_lookahead"):
         OutdoorNavConfig(waypoint_lookahead=0.0)
+    with pytest.raises(ValueError, match="memory_resolution"):
+        OutdoorNavConfig(goal_input="waypoint", memory_resolution=-1.0)
+    with pytest.raises(ValueError, match="progress_to"):
+        OutdoorNavConfig(progress_to="route")
+    with pytest.raises(ValueError, match="progress_to='waypoint' needs goal_input"):
+        OutdoorNavConfig(progress_to="waypoint")
