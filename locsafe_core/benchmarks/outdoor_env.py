@@ -7,7 +7,9 @@ the same environment with its filter step replaced by the per-particle loop
 reference of :mod:`locsafe_core.benchmarks.fastslam`, measured in the same
 run. Also the ground-truth variant (no filter) for the cost of the rest, and
 the step with the search memory's waypoint as the goal input
-(``goal_input="waypoint"``: one memory update and one Dijkstra per step).
+(``goal_input="waypoint"``: one memory update and one Dijkstra per step), on
+the 0.5 m grid of agent C with a search memory and the 1 m grid of agent C
+following its route (``progress_to="waypoint"``).
 """
 
 from __future__ import annotations
@@ -59,6 +61,8 @@ def main(steps: int = 2000) -> list[dict]:
     loop = _median_step("fastslam", loop=True, steps=max(200, steps // 10))
     truth = _median_step("ground_truth", loop=False, steps=steps)
     searching = _median_step("fastslam", loop=False, steps=steps, goal_input="waypoint")
+    route = _median_step("fastslam", loop=False, steps=steps, goal_input="waypoint", progress_to="waypoint",
+                         memory_resolution=1.0)
     rows = [
         {"case": "env step, FastSLAM vectorised (100 particles)", "median_ms": vectorised * 1e3,
          "ratio_vs_loop": loop / vectorised},
@@ -67,6 +71,8 @@ def main(steps: int = 2000) -> list[dict]:
          "ratio_vs_loop": loop / truth},
         {"case": "env step, FastSLAM + search memory (waypoint input)", "median_ms": searching * 1e3,
          "ratio_vs_loop": loop / searching},
+        {"case": "env step, FastSLAM + 1 m search memory, waypoint progress", "median_ms": route * 1e3,
+         "ratio_vs_loop": loop / route},
     ]
     report("outdoor_env", rows)
     return rows

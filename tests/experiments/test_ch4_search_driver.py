@@ -48,6 +48,13 @@ def test_search_agent_is_agent_c_with_the_waypoint_input():
         assert dataclasses.replace(searching, env=c.env, **shorter) == c
 
 
+def test_route_agent_is_the_search_agent_rewarded_for_its_waypoint_on_a_1m_grid():
+    for budget in ("smoke", "ci", "paper"):
+        searching, route = outdoor.AGENT_C_SEARCH.config(budget), outdoor.AGENT_C_ROUTE.config(budget)
+        assert route.env == dataclasses.replace(searching.env, progress_to="waypoint", memory_resolution=1.0)
+        assert dataclasses.replace(route, env=searching.env) == searching
+
+
 def test_search_agent_smoke_trains_and_is_scored_with_its_waypoints():
     res = train_or_load(outdoor.AGENT_C_SEARCH, "smoke")
     assert res.metrics["curve"]["episode"] == [0, 2, 4]
