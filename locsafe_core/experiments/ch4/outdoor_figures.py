@@ -247,6 +247,7 @@ def success_curve_figure(curves: dict[str, list[dict]], thesis_rate: float | Non
     ``kept``: per agent, the episode of each seed's kept network (``None`` for
     the last), drawn as markers on that seed's curve."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
+    marked = False
     for label, runs in curves.items():
         x = runs[0]["episode"]
         ys = np.array([r["success_rate"] for r in runs])
@@ -255,15 +256,17 @@ def success_curve_figure(curves: dict[str, list[dict]], thesis_rate: float | Non
         points = [(e, r["success_rate"][r["episode"].index(e)]) for e, r in zip(episodes, runs)
                   if e is not None and e in r["episode"]]
         if points:
-            ax.plot(*zip(*points), ls="none", marker="o", mfc="none", ms=8, color=line.get_color(),
-                    label=f"{label.split(':')[0]}: kept network of each seed")
+            ax.plot(*zip(*points), ls="none", marker="o", mfc="none", ms=8, color=line.get_color())
+            marked = True
+    if marked:  # one legend entry for the markers of every curve
+        ax.plot([], [], ls="none", marker="o", mfc="none", ms=8, color="0.3", label="kept network of each seed")
     if thesis_rate is not None:
         ax.axhline(thesis_rate, color="0.3", ls=":", lw=1.2, label=f"thesis, after 3000 episodes ({thesis_rate:.2f})")
     ax.set_xlabel("training episode")
     ax.set_ylabel("success rate on test tasks")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend(frameon=False, fontsize=9)
+    ax.legend(frameon=False, fontsize=9, loc="lower right")
     ax.set_title(f"success rate during training (budget {budget})", fontsize=10)
     return fig
 
