@@ -195,9 +195,11 @@ def test_success_curve_marks_each_seeds_kept_network():
     runs = [{"episode": [0, 2, 4], "success_rate": [0.0, 0.6, 0.4]},
             {"episode": [0, 2, 4], "success_rate": [0.1, 0.3, 0.5]}]
     fig = outdoor_figures.success_curve_figure({"C: test": runs}, 0.8, "smoke", kept={"C: test": [2, None]})
-    markers = [ln for ln in fig.axes[0].lines if ln.get_marker() == "o"]
+    markers = [ln for ln in fig.axes[0].lines if ln.get_marker() == "o" and len(ln.get_xdata())]
     assert len(markers) == 1
     assert list(markers[0].get_xdata()) == [2] and list(markers[0].get_ydata()) == [0.6]
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert legend.count("kept network of each seed") == 1
 
 
 def test_training_leaves_no_sb3_log_folders(monkeypatch, tmp_path):
