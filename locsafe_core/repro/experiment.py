@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
 import os
 import time
 import warnings
@@ -172,6 +173,14 @@ def _train_paper_requested() -> bool:
     return os.environ.get("LOCSAFE_TRAIN_PAPER", "0") == "1"
 
 
+def _stored_seed(path: Path) -> int | None:
+    """The seed an artifact folder's provenance records (``None`` if unreadable)."""
+    try:
+        return json.loads((path / "provenance.json").read_text()).get("seed")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 def train_or_load(
     experiment: Experiment,
     budget: "Budget | str | None" = None,
@@ -201,6 +210,8 @@ def train_or_load(
                 warnings.warn(f"{experiment.name}: unusable artifact, retraining: {err}", stacklevel=2)
         elif requested is Budget.PAPER:
             others = [p.name for p in dest.parent.glob("*") if p.is_dir()] if dest.parent.exists() else []
+            if hasattr(config, "seed"):  # another seed's artifact is not a stale one of this seed
+                others = [name for name in others if _stored_seed(dest.parent / name) in (None, config.seed)]
             if others:
                 warnings.warn(
                     f"{experiment.name}: committed paper artifact(s) {others} were trained for "

@@ -107,6 +107,18 @@ def test_paper_training_writes_to_paper_dir(isolated_outputs):
     assert loaded.loaded and loaded.budget is Budget.PAPER and CALLS == [3]
 
 
+def test_another_seeds_paper_artifact_is_not_called_stale(isolated_outputs):
+    import warnings
+
+    train_or_load(EXP, "paper", train_paper=True)  # seed 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        train_or_load(EXP, "paper", train_paper=True, seed=1)
+    changed = Experiment("toy", BudgetTable(smoke=Cfg(1), ci=Cfg(2), paper=Cfg(4)), _train)
+    with pytest.warns(UserWarning, match=r"were trained for another config"):
+        train_or_load(changed, "paper", train_paper=True, seed=1)
+
+
 def test_missing_budget_config_is_an_error():
     with pytest.raises(ValueError, match="no config for budget"):
         Experiment("bad", {"smoke": Cfg(1), "ci": Cfg(2)}, _train)
