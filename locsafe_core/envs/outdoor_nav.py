@@ -152,6 +152,14 @@ class OutdoorNavConfig:
     waypoint_lookahead: float = field(default=2.0, metadata=LATER_OPTION)
     #: Cell size of the search memory's grid, m (ours; with ``goal_input="waypoint"``).
     memory_resolution: float = field(default=0.5, metadata=LATER_OPTION)
+    #: How far the search memory's route keeps from each mapped landmark, in
+    #: obstacle radii (ours; :class:`~locsafe_core.planning.search_memory.SearchMemoryConfig`).
+    memory_clearance: float = field(default=1.3, metadata=LATER_OPTION)
+    #: Hysteresis of the fed bearing, rad (ours; 0 feeds Section 4.2.2's
+    #: bearing in [-pi, pi)): a target that passes behind the robot is read on
+    #: the side it was on until it is this far across the +-pi seam, so the
+    #: input (in [-pi - h, pi + h]) does not jump from one side to the other.
+    bearing_hysteresis: float = field(default=0.0, metadata=LATER_OPTION)
     #: What Eq 4.1's d_t is measured to (ours): ``"goal"``, the thesis's goal
     #: distance, or ``"waypoint"``, the distance to the waypoint the agent was
     #: shown at the previous step (needs ``goal_input="waypoint"``; see
@@ -174,10 +182,12 @@ class OutdoorNavConfig:
             raise ValueError(f"min_landmarks must be >= 0, got {self.min_landmarks!r}")
         if self.goal_input not in GOAL_INPUTS:
             raise ValueError(f"goal_input must be one of {GOAL_INPUTS}, got {self.goal_input!r}")
-        for name in ("waypoint_lookahead", "memory_resolution"):
+        for name in ("waypoint_lookahead", "memory_resolution", "memory_clearance"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (np.isfinite(self.bearing_hysteresis) and 0.0 <= self.bearing_hysteresis < np.pi):
+            raise ValueError(f"bearing_hysteresis must lie in [0, pi), got {self.bearing_hysteresis!r}")
         if self.progress_to not in GOAL_INPUTS:
             raise ValueError(f"progress_to must be one of {GOAL_INPUTS}, got {self.progress_to!r}")
         if self.progress_to == "waypoint" and self.goal_input != "waypoint":
@@ -255,9 +265,10 @@ class OutdoorNavEnv(gym.Env):
         c = self.config
         self.action_space = gym.spaces.Discrete(len(c.angular_velocities))
         high_counts = np.full(c.n_sectors, 64.0)
-        low = np.concatenate([np.zeros(2 * c.n_sectors), [0.0, -np.pi]]).astype(np.float32)
+        max_bearing = np.pi + c.bearing_hysteresis
+        low = np.concatenate([np.zeros(2 * c.n_sectors), [0.0, -max_bearing]]).astype(np.float32)
         high = np.concatenate([high_counts, np.ones(c.n_sectors),
-                               [c.world_size * 2 / c.goal_distance_scale, np.pi]]).astype(np.float32)
+                               [c.world_size * 2 / c.goal_distance_scale, max_bearing]]).astype(np.float32)
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self._slam_config = FastSlamConfig(n_particles=c.n_particles, dt=c.dt,
                                            control_std=c.control_noise_std,
@@ -267,6 +278,7 @@ class OutdoorNavEnv(gym.Env):
         #: with ``goal_input="waypoint"``: the episode's search memory and its waypoint
         self.memory: SearchMemory | None = None
         self.waypoint: np.ndarray | None = None
+        self._last_bearing: float | None = None
         #: The observation the last reset or step returned (for privileged
         #: drivers, which are handed the environment rather than its output).
         self.last_observation: np.ndarray | None = None
@@ -301,9 +313,22 @@ class OutdoorNavEnv(gym.Env):
         c = self.config
         target = self.world.goal if self.memory is None else self.waypoint
         d, beta = relative_goal(self.estimated_pose, target)
+        beta = self._fed_bearing(beta)
         sectors = sector_observation(observation.measurements, c.n_sectors, c.sensing_range)
         goal = [min(d / c.goal_distance_scale, self.observation_space.high[-2]), beta]
         return np.concatenate([sectors, goal]).astype(np.float32)
+
+    def _fed_bearing(self, beta: float) -> float:
+        """``beta`` read on the side of the last fed bearing while it lies
+        within ``bearing_hysteresis`` across the +-pi seam (see the config)."""
+        h, last = self.config.bearing_hysteresis, self._last_bearing
+        if h > 0 and last is not None:
+            if last > 0 and beta < -np.pi + h:
+                beta += 2 * np.pi
+            elif last < 0 and beta > np.pi - h:
+                beta -= 2 * np.pi
+        self._last_bearing = beta
+        return beta
 
     @property
     def estimated_pose(self) -> np.ndarray:
@@ -353,8 +378,9 @@ class OutdoorNavEnv(gym.Env):
                                     [self._n_observed], [])
         self._seen = np.zeros(len(world.landmarks), dtype=bool)
         self.memory = None
+        self._last_bearing = None
         if c.goal_input == "waypoint":
-            base = SearchMemoryConfig(resolution=c.memory_resolution)
+            base = SearchMemoryConfig(resolution=c.memory_resolution, clearance=c.memory_clearance)
             self.memory = SearchMemory(world.bounds, search_memory_config(c, world.landmark_radius, base))
         self._remember(observation)
         self.last_observation = self._obs_vector(observation)

@@ -668,6 +668,21 @@ AGENT_C_ROUTE = Experiment(
     train, version=WORLDS_VERSION,
     description="agent C following its search memory: waypoint input, rewarded for progress towards the waypoint",
 )
+#: Agent C following its route with a steady bearing (ours): the route agent
+#: above, with the fed bearing held on its side for 60 degrees across the +-pi
+#: seam (``bearing_hysteresis``). A waypoint that the route swings behind the
+#: robot otherwise reads alternately as hard left and hard right, and in
+#: the route agent's collisions the last turns often alternate so.
+ROUTE_BEARING_HYSTERESIS = float(np.deg2rad(60.0))
+AGENT_C_STEADY = Experiment(
+    "ch4.outdoor.agent_c_steady",
+    BudgetTable(**{b.value: dataclasses.replace(
+        AGENT_C_ROUTE.configs[b],
+        env=dataclasses.replace(AGENT_C_ROUTE.configs[b].env, bearing_hysteresis=ROUTE_BEARING_HYSTERESIS))
+        for b in AGENT_C_ROUTE.configs}),
+    train, version=WORLDS_VERSION,
+    description="agent C following its route, its bearing input held on one side across the +-pi seam",
+)
 #: Seeds per budget (the issue asks for at least 3 at paper).
 SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
 #: Test tasks per final evaluation (the thesis: 100).
