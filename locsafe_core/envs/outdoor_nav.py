@@ -21,6 +21,13 @@ longer a difference of one potential (the waypoint moves on), but no step can
 earn more than f times the distance it drove, and once the waypoint is the
 goal it is Eq 4.1's term again.
 
+The bearing input of Section 4.2.2 lies in [-pi, pi): a target straight
+behind the robot reads as hard left one step and hard right the next as noise
+carries it across the seam, and a memoryless policy then alternates its
+turns. ``bearing_hysteresis = h > 0`` (ours) reads it on the side it was last
+read on until it is ``h`` across (the input then spans [-pi - h, pi + h]): the
+direction it names is the same, only the side of the seam is remembered.
+
 The episode ends at the goal when the robot *believes* it is there
 (estimated position within d_gmin); it is a **success only if the true
 position is within ``success_radius``** of the goal too, otherwise a *false

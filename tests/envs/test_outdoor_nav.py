@@ -243,3 +243,38 @@ def test_bad_goal_input_is_named():
         OutdoorNavConfig(progress_to="route")
     with pytest.raises(ValueError, match="progress_to='waypoint' needs goal_input"):
         OutdoorNavConfig(progress_to="waypoint")
+
+
+def test_bearing_hysteresis_reads_a_target_behind_on_the_side_it_was_on():
+    # The goal lies just left of straight behind (+177 deg). Turning right
+    # carries it across the +-pi seam: the plain input jumps to the right
+    # side at once, the held one stays on the left until it is 60 degrees
+    # across, and both always name the same direction.
+    world = _world([[0.0, 3.0], [0.0, -3.0]], start=np.array([0.0, 0.0, 0.0]), goal=np.array([-5.0, 0.3]))
+    held, plain = (OutdoorNavEnv(localisation="ground_truth", lost_terminates=False, bearing_hysteresis=h,
+                                 **NOISELESS) for h in (np.deg2rad(60.0), 0.0))
+    check_env(OutdoorNavEnv(bearing_hysteresis=1.0), skip_render_check=True)
+    fed = {}
+    for name, env in (("held", held), ("plain", plain)):
+        obs, _ = env.reset(seed=0, options={"world": world})
+        bearings = [obs[-1]]
+        for _ in range(3):
+            obs, *_ = env.step(0)  # -2 rad/s: turn right
+            bearings.append(obs[-1])
+        fed[name] = np.degrees(bearings)
+    assert fed["plain"][0] == pytest.approx(fed["held"][0]) and 170 < fed["plain"][0] < 180
+    assert np.all(fed["plain"][1:] < 0)  # across the seam at the first turn
+    assert np.all(fed["held"][1:3] > 180) and -120 < fed["held"][3] < 0  # held for 60 degrees, then across
+    np.testing.assert_allclose((fed["held"] - fed["plain"] + 180.0) % 360.0 - 180.0, 0.0, atol=1e-3)
+    assert held.observation_space.high[-1] == pytest.approx(np.pi + np.deg2rad(60.0), rel=1e-6)
+
+
+def test_bearing_hysteresis_and_memory_clearance_are_checked_and_reach_the_memory():
+    env = OutdoorNavEnv(goal_input="waypoint", memory_clearance=2.0)
+    env.reset(seed=3)
+    assert env.memory.config.clearance == 2.0
+    for bad in (-0.1, np.pi, float("nan")):
+        with pytest.raises(ValueError, match="bearing_hysteresis"):
+            OutdoorNavConfig(bearing_hysteresis=bad)
+    with pytest.raises(ValueError, match="memory_clearance"):
+        OutdoorNavConfig(goal_input="waypoint", memory_clearance=0.0)

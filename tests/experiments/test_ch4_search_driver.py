@@ -55,6 +55,13 @@ def test_route_agent_is_the_search_agent_rewarded_for_its_waypoint_on_a_1m_grid(
         assert dataclasses.replace(route, env=searching.env) == searching
 
 
+def test_steady_agent_is_the_route_agent_with_its_bearing_held_for_60_degrees():
+    for budget in ("smoke", "ci", "paper"):
+        route, steady = outdoor.AGENT_C_ROUTE.config(budget), outdoor.AGENT_C_STEADY.config(budget)
+        assert steady.env == dataclasses.replace(route.env, bearing_hysteresis=np.deg2rad(60.0))
+        assert dataclasses.replace(steady, env=route.env) == route
+
+
 def test_search_agent_smoke_trains_and_is_scored_with_its_waypoints():
     res = train_or_load(outdoor.AGENT_C_SEARCH, "smoke")
     assert res.metrics["curve"]["episode"] == [0, 2, 4]
