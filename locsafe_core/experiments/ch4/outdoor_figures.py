@@ -285,6 +285,23 @@ def turning_before_end(record, steps: int = 8) -> float:
     return float(np.abs(np.diff(heading)).sum())
 
 
+def seam_crossings(record, steps: int = 8) -> int:
+    """How often, over an episode's last ``steps`` steps, the bearing from the
+    estimated pose to the target fed (the waypoint) jumped across the +-pi
+    seam: from behind on one side to behind on the other, which Section
+    4.2.2's bearing reads as hard left then hard right. Needs a waypoint
+    record (``goal_input="waypoint"``)."""
+    if not record.waypoints:
+        raise ValueError("seam_crossings needs an episode recorded with goal_input='waypoint'")
+    pose = np.asarray(record.estimated_path)[-(steps + 1):]
+    target = np.asarray(record.waypoints)[-(steps + 1):]
+    rel = target[:, :2] - pose[:, :2]
+    beta = np.angle(np.exp(1j * (np.arctan2(rel[:, 1], rel[:, 0]) - pose[:, 2])))
+    behind = np.abs(beta) > np.pi / 2
+    flips = behind[1:] & behind[:-1] & (np.sign(beta[1:]) != np.sign(beta[:-1]))
+    return int(flips.sum())
+
+
 @dataclass(frozen=True)
 class Pick:
     index: int
