@@ -18,7 +18,8 @@ from locsafe_core.repro.artifacts import Artifact
 PAPER = paths.RESULTS_DIR / "paper"
 #: The committed Chapter 4a experiments: the DQN agents and the oracle's students.
 EXPERIMENTS = {e.name: e for e in (outdoor.AGENT_A, outdoor.AGENT_C, outdoor.AGENT_C_SEARCH,
-                                   outdoor.AGENT_C_ROUTE, imitation.STUDENT, imitation.MEMORY_STUDENT)}
+                                   outdoor.AGENT_C_ROUTE, outdoor.AGENT_C_STEADY, imitation.STUDENT,
+                                   imitation.MEMORY_STUDENT)}
 ARTIFACTS = sorted(p for name in EXPERIMENTS
                    for p in (PAPER / name).glob("*") if (p / "manifest.json").is_file())
 
