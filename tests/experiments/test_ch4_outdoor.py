@@ -309,3 +309,10 @@ def test_checkpoints_do_not_pickle_the_progress_bar(monkeypatch):
     monkeypatch.setattr(TrainContext, "progress", lambda self, **kw: Bar(**kw))
     res = train_or_load(outdoor.AGENT_A, "smoke", seed=7)  # smoke checkpoints every 2 episodes
     assert res.metrics["episodes"] == 4
+
+
+def test_further_test_tasks_follow_the_test_tasks_and_miss_validation():
+    first = outdoor.test_seeds(outdoor.EVAL_TASKS.pick("paper"))
+    further = outdoor.test_seeds(outdoor.FURTHER_TEST_TASKS.pick("paper"), start=len(first))
+    assert further[0] == first[-1] + 1 and len(further) == 300
+    assert not set(further) & set(outdoor.validation_seeds(100)) and not set(further) & set(first)

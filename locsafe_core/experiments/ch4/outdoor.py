@@ -157,8 +157,9 @@ class Evaluation:
         return out
 
 
-def test_seeds(n: int) -> np.ndarray:
-    return TEST_SEED_BASE + np.arange(n)
+def test_seeds(n: int, start: int = 0) -> np.ndarray:
+    """Test tasks ``start`` to ``start + n - 1`` (the thesis's 100 are the first)."""
+    return TEST_SEED_BASE + start + np.arange(n)
 
 
 def validation_seeds(n: int) -> np.ndarray:
@@ -687,6 +688,10 @@ AGENT_C_STEADY = Experiment(
 SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
 #: Test tasks per final evaluation (the thesis: 100).
 EVAL_TASKS = BudgetTable(smoke=4, ci=30, paper=100)
+#: Further test tasks, after those of :data:`EVAL_TASKS`, for a tighter check of
+#: the final agents (ours: 100 tasks leave a standard error of about 0.04, and
+#: all seeds share them).
+FURTHER_TEST_TASKS = BudgetTable(smoke=4, ci=30, paper=300)
 
 
 def train_seeds(experiment: Experiment, budget) -> list:
