@@ -16,6 +16,7 @@ from ...envs.outdoor_nav import OutdoorNavConfig, OutdoorNavEnv, relative_goal
 from ...plotting.curves import plot_mean_band
 from ...plotting.diagrams import Arrow, Box, draw_block_diagram, draw_network
 from ...plotting.outdoor import draw_episode, draw_search_memory, draw_world, episode_grid
+from ...sim.landmarks import range_bearing
 from ...sim.outdoor_world import generate_world, safe_route, straight_line_blind_fraction
 from ...slam.trilateration import likelihood_modes, range_log_likelihood
 from . import outdoor
@@ -295,8 +296,7 @@ def seam_crossings(record, steps: int = 8) -> int:
         raise ValueError("seam_crossings needs an episode recorded with goal_input='waypoint'")
     pose = np.asarray(record.estimated_path)[-(steps + 1):]
     target = np.asarray(record.waypoints)[-(steps + 1):]
-    rel = target[:, :2] - pose[:, :2]
-    beta = np.angle(np.exp(1j * (np.arctan2(rel[:, 1], rel[:, 0]) - pose[:, 2])))
+    beta = range_bearing(pose, target[:, :2])[:, 1]
     behind = np.abs(beta) > np.pi / 2
     flips = behind[1:] & behind[:-1] & (np.sign(beta[1:]) != np.sign(beta[:-1]))
     return int(flips.sum())
