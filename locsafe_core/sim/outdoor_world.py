@@ -65,7 +65,11 @@ class OutdoorWorld:
     def distances(self, xy: np.ndarray) -> np.ndarray:
         """Distance from point(s) ``(..., 2)`` to every landmark: ``(..., L)``."""
         xy = np.asarray(xy, dtype=float)
-        return np.linalg.norm(xy[..., None, :] - self.landmarks, axis=-1)
+        # x and y apart: the same sums as a norm over a trailing axis, bit for bit,
+        # without its (..., L, 2) temporary (several times faster on a map grid)
+        dx = xy[..., 0, None] - self.landmarks[:, 0]
+        dy = xy[..., 1, None] - self.landmarks[:, 1]
+        return np.sqrt(dx * dx + dy * dy)
 
     def landmarks_in_range(self, xy: np.ndarray, max_range: float) -> np.ndarray:
         """How many landmarks lie within ``max_range`` of point(s) ``(..., 2)``."""
@@ -156,11 +160,17 @@ _BUILDERS = {"yard": _layout_yard, "courtyard": _layout_courtyard,
 
 
 def _thin(lm: np.ndarray, min_gap: float) -> np.ndarray:
-    """Drop landmarks closer than ``min_gap`` to an earlier one (keeps gaps passable)."""
-    keep: list[int] = []
-    for i, p in enumerate(lm):
-        if all(np.linalg.norm(p - lm[j]) >= min_gap for j in keep):
-            keep.append(i)
+    """Drop landmarks closer than ``min_gap`` to an earlier *kept* one (keeps
+    gaps passable): a greedy pass in order, so a dropped landmark drops no other."""
+    n = len(lm)
+    if n < 2:
+        return lm[:n]
+    diff = lm[:, None] - lm[None]
+    near = np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1]) < min_gap
+    keep = np.ones(n, dtype=bool)
+    for i in range(n - 1):  # a loop over landmarks, each step one row of the matrix
+        if keep[i]:
+            keep[i + 1:] &= ~near[i, i + 1:]
     return lm[keep]
 
 

@@ -92,3 +92,27 @@ def test_generated_worlds_have_walls_or_passages(layout):
     for _ in range(10):
         w = generate_world(rng, layout, min_landmarks=1)
         assert len(narrow_gaps(w.landmarks, w.landmark_radius, 1.5)) == 0
+
+
+def test_thinning_and_distances_match_their_loop_references():
+    """The vectorised ``_thin`` and ``distances`` give the loop references'
+    results bit for bit (so the faster world generator draws the same worlds)."""
+    from locsafe_core.benchmarks.outdoor_world import reference_distances, reference_thin, references
+    from locsafe_core.sim.outdoor_world import _thin
+
+    rng = np.random.default_rng(3)
+    for n in (0, 1, 2, 7, 60):
+        lm = rng.uniform(0.0, 10.0, size=(n, 2))
+        np.testing.assert_array_equal(_thin(lm, 1.2), reference_thin(lm, 1.2))
+    world = generate_world(np.random.default_rng(0), "clusters")
+    grid = rng.uniform(0.0, 30.0, size=(5, 4, 2))
+    np.testing.assert_array_equal(world.distances(grid), reference_distances(world, grid))
+    np.testing.assert_array_equal(world.distances(grid[0, 0]), reference_distances(world, grid[0, 0]))
+    for seed in range(20):
+        fast = generate_world(np.random.default_rng(seed))
+        with references():
+            slow = generate_world(np.random.default_rng(seed))
+        assert fast.layout == slow.layout
+        np.testing.assert_array_equal(fast.landmarks, slow.landmarks)
+        np.testing.assert_array_equal(fast.start, slow.start)
+        np.testing.assert_array_equal(fast.goal, slow.goal)
