@@ -99,7 +99,8 @@ LSTM = {"lstm_hidden": 8, "sequence_length": 4, "burn_in": 2}
 @pytest.mark.parametrize("options", [{}, {"symmetry_augmentation": True}, {"validation_tasks": 2},
                                      {"double_q": True}, {"loss": "mse"}, {**LSTM, "validation_tasks": 2},
                                      {**LSTM, "stored_state": True},
-                                     {"priority_exponent": 0.6, "loss": "mse"}])
+                                     {"priority_exponent": 0.6, "loss": "mse"},
+                                     {"learning_rate_end": 2.5e-5, "loss": "mse"}])
 def test_training_resumes_from_checkpoint(monkeypatch, options):
     """A run interrupted after its first checkpoint continues from it (with
     the symmetric replay buffer, Double DQN and the recurrent learner, whose
@@ -144,6 +145,43 @@ def test_training_resumes_from_checkpoint(monkeypatch, options):
                                  outdoor.test_seeds(res.config.eval_tasks))
         assert again.success_rate == res.metrics["final_success_rate"]
     assert res.metrics["episodes"] == 4
+
+
+def test_learning_rate_schedule_is_linear_in_episodes_and_reaches_the_optimiser(monkeypatch):
+    """``learning_rate_end`` lowers the rate linearly in episodes (EpisodeClock),
+    and SB3's optimiser takes the clock's rate at every update."""
+    from locsafe_core.rl.episode_schedule import EpisodeClock
+
+    clock = EpisodeClock(max_episodes=10, learning_rate=1e-3, learning_rate_end=1e-4)
+    rates = []
+    for _ in range(12):
+        rates.append(clock.learning_rate)
+        clock.episodes += 1
+    np.testing.assert_allclose(rates[:11], 1e-3 - 9e-5 * np.arange(11))
+    assert rates[11] == pytest.approx(1e-4)  # held past max_episodes
+    assert EpisodeClock(learning_rate=1e-3).learning_rate == 1e-3
+    with pytest.raises(ValueError, match="learning_rate_end needs"):
+        EpisodeClock(learning_rate_end=1e-4)
+    with pytest.raises(ValueError, match="learning_rate_end must lie"):
+        outdoor.AGENT_C.config("smoke", learning_rate_end=1.0)
+    with pytest.raises(ValueError, match="memoryless learner only"):
+        outdoor.AGENT_C.config("smoke", learning_rate_end=1e-5, **LSTM)
+
+    seen = []
+    real = outdoor.dqn_class(outdoor.AGENT_C.config("smoke", loss="mse"))
+    real_train = real.train
+
+    def spying(self, *args, **kwargs):
+        real_train(self, *args, **kwargs)
+        seen.append(self.policy.optimizer.param_groups[0]["lr"])
+
+    monkeypatch.setattr(real, "train", spying)
+    cfg = outdoor.AGENT_C.config("smoke", loss="mse", learning_rate_end=2.5e-5)
+    res = train_or_load(outdoor.AGENT_C, "smoke", loss="mse", learning_rate_end=2.5e-5)
+    assert not res.loaded and seen
+    assert seen[0] <= cfg.learning_rate and seen[-1] < seen[0]
+    last_episode = (cfg.episodes - 1) / cfg.episodes  # the last update falls in the last episode
+    assert seen[-1] == pytest.approx(cfg.learning_rate + (2.5e-5 - cfg.learning_rate) * last_episode)
 
 
 def test_train_agents_uses_stored_paper_seeds_only(monkeypatch):

@@ -256,6 +256,9 @@ class TrainConfig:
     warm_start: str = field(default="", metadata=LATER_OPTION)
     #: Epsilon at the first episode (Algorithm 1 starts fully random: 1).
     epsilon_start: float = field(default=1.0, metadata=LATER_OPTION)
+    #: Learning rate at the last episode (ours), reached linearly in episodes
+    #: from ``learning_rate``; None keeps Table 4.1's rate throughout.
+    learning_rate_end: float | None = field(default=None, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -277,7 +280,12 @@ class TrainConfig:
             raise ValueError(f"warm_start ({self.warm_start!r}) needs a memory (lstm_hidden > 0)")
         if not self.epsilon_min <= self.epsilon_start <= 1.0:
             raise ValueError(f"epsilon_start must lie in [epsilon_min, 1], got {self.epsilon_start!r}")
+        if self.learning_rate_end is not None and not (0.0 < self.learning_rate_end <= self.learning_rate):
+            raise ValueError(f"learning_rate_end must lie in (0, learning_rate={self.learning_rate!r}], "
+                             f"got {self.learning_rate_end!r}")
         if self.lstm_hidden:
+            if self.learning_rate_end is not None:
+                raise ValueError("learning_rate_end is supported by the memoryless learner only (lstm_hidden = 0)")
             if self.double_q or self.symmetry_augmentation or self.priority_exponent:
                 raise ValueError("lstm_hidden > 0 supports none of double_q, symmetry_augmentation "
                                  "and priority_exponent")
@@ -379,7 +387,8 @@ class _SB3Learner:
         # The schedule's epsilon function closes over the callback and its hooks
         # (a progress bar that cannot be pickled inside a notebook); it is set
         # afresh when training resumes, so it is not saved.
-        self.model.save(directory / "model.zip", exclude=["exploration_schedule"])
+        # (likewise the learning-rate schedule; SB3 rebuilds a constant one on load)
+        self.model.save(directory / "model.zip", exclude=["exploration_schedule", "lr_schedule"])
         self.model.save_replay_buffer(directory / "replay.pkl")
 
     def learn(self, resumed: bool) -> None:
@@ -410,8 +419,11 @@ def warm_start_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
 def clock_settings(cfg: TrainConfig) -> dict:
     """The per-episode schedules of Algorithm 1 (epsilon, target copy) as
     :class:`~locsafe_core.rl.episode_schedule.EpisodeClock` arguments."""
-    return dict(epsilon_decay=cfg.epsilon_decay, epsilon_start=cfg.epsilon_start, epsilon_min=cfg.epsilon_min,
-                target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
+    schedule = dict(epsilon_decay=cfg.epsilon_decay, epsilon_start=cfg.epsilon_start, epsilon_min=cfg.epsilon_min,
+                    target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
+    if cfg.learning_rate_end is not None:
+        schedule.update(learning_rate=cfg.learning_rate, learning_rate_end=cfg.learning_rate_end)
+    return schedule
 
 
 class _RecurrentLearner:
