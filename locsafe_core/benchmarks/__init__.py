@@ -40,6 +40,13 @@ def report(name: str, rows: list[dict[str, Any]]) -> None:
                       {"benchmark": name, "machine": platform.platform(), "rows": rows})
 
 
+def against(reference: float, cases: list[tuple[str, float]], column: str = "ratio_vs_reference") -> list[dict[str, Any]]:
+    """Report rows for ``cases`` (``(name, median seconds)`` pairs): each one's
+    median in ms and ``column``, how many times faster it ran than
+    ``reference`` seconds (the reference's own row, if listed, reads 1)."""
+    return [{"case": case, "median_ms": seconds * 1e3, column: reference / seconds} for case, seconds in cases]
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.4g}"

@@ -26,7 +26,7 @@ import torch
 from ..envs.outdoor_nav import OutdoorNavEnv
 from ..experiments.ch4 import outdoor
 from ..runtime import configure_torch, silence_sb3_logger
-from . import report
+from . import against, report
 
 
 def _model(fused: bool, fill: int, **options):
@@ -108,21 +108,16 @@ def main(updates: int = 500, fill: int = 2_000, replay_slots: int = 1_000_000) -
     finally:
         configure_torch()
     rows = [
-        {"case": "DQN update, batch 128, fused Adam (training setting)", "median_ms": fused * 1e3,
-         "ratio_vs_reference": loop / fused},
-        {"case": "DQN update, batch 128, per-tensor Adam (SB3 default)", "median_ms": loop * 1e3,
-         "ratio_vs_reference": 1.0},
-        {"case": "recurrent DQN update, LSTM 128, 24 windows x 8 steps (ratio: Fig 4.8 update / this)",
-         "median_ms": recurrent * 1e3, "ratio_vs_reference": fused / recurrent},
-        {"case": "recurrent DQN update, LSTM 64, stored state, 16 windows x 16 steps (ratio: Fig 4.8 update / this)",
-         "median_ms": stored * 1e3, "ratio_vs_reference": fused / stored},
-        {"case": "DQN update, squared loss, prioritised replay (ratio: uniform draw / this)",
-         "median_ms": prioritized * 1e3, "ratio_vs_reference": uniform / prioritized},
-        {"case": "DQN update, squared loss, uniform replay", "median_ms": uniform * 1e3, "ratio_vs_reference": 1.0},
-        {"case": "fused Adam step alone, denormals flushed (training setting)", "median_ms": flushed * 1e3,
-         "ratio_vs_reference": denormal / flushed},
-        {"case": "fused Adam step alone, denormals kept", "median_ms": denormal * 1e3,
-         "ratio_vs_reference": 1.0},
+        *against(loop, [("DQN update, batch 128, fused Adam (training setting)", fused),
+                        ("DQN update, batch 128, per-tensor Adam (SB3 default)", loop)]),
+        *against(fused, [("recurrent DQN update, LSTM 128, 24 windows x 8 steps (ratio: Fig 4.8 update / this)",
+                          recurrent),
+                         ("recurrent DQN update, LSTM 64, stored state, 16 windows x 16 steps "
+                          "(ratio: Fig 4.8 update / this)", stored)]),
+        *against(uniform, [("DQN update, squared loss, prioritised replay (ratio: uniform draw / this)", prioritized),
+                           ("DQN update, squared loss, uniform replay", uniform)]),
+        *against(denormal, [("fused Adam step alone, denormals flushed (training setting)", flushed),
+                            ("fused Adam step alone, denormals kept", denormal)]),
     ]
     report("dqn_update", rows)
     return rows

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..envs.outdoor_nav import OutdoorNavEnv
 from ..slam.fastslam import StepInfo
-from . import report
+from . import against, report
 from .fastslam import reference_step
 
 
@@ -63,17 +63,12 @@ def main(steps: int = 2000) -> list[dict]:
     searching = _median_step("fastslam", loop=False, steps=steps, goal_input="waypoint")
     route = _median_step("fastslam", loop=False, steps=steps, goal_input="waypoint", progress_to="waypoint",
                          memory_resolution=1.0)
-    rows = [
-        {"case": "env step, FastSLAM vectorised (100 particles)", "median_ms": vectorised * 1e3,
-         "ratio_vs_loop": loop / vectorised},
-        {"case": "env step, FastSLAM per-particle loop", "median_ms": loop * 1e3, "ratio_vs_loop": 1.0},
-        {"case": "env step, ground truth (no filter)", "median_ms": truth * 1e3,
-         "ratio_vs_loop": loop / truth},
-        {"case": "env step, FastSLAM + search memory (waypoint input)", "median_ms": searching * 1e3,
-         "ratio_vs_loop": loop / searching},
-        {"case": "env step, FastSLAM + 1 m search memory, waypoint progress", "median_ms": route * 1e3,
-         "ratio_vs_loop": loop / route},
-    ]
+    rows = against(loop, [("env step, FastSLAM vectorised (100 particles)", vectorised),
+                          ("env step, FastSLAM per-particle loop", loop),
+                          ("env step, ground truth (no filter)", truth),
+                          ("env step, FastSLAM + search memory (waypoint input)", searching),
+                          ("env step, FastSLAM + 1 m search memory, waypoint progress", route)],
+                   column="ratio_vs_loop")
     report("outdoor_env", rows)
     return rows
 

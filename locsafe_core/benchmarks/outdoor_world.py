@@ -25,7 +25,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..sim import outdoor_world
-from . import report
+from . import against, report
 
 
 def reference_thin(lm: np.ndarray, min_gap: float) -> np.ndarray:
@@ -67,12 +67,8 @@ def main(worlds: int = 400) -> list[dict]:
     fast = _median_world(range(worlds))
     with references():
         slow = _median_world(range(worlds))
-    rows = [
-        {"case": "generate_world (row-wise thinning, x/y distances)", "median_ms": fast * 1e3,
-         "ratio_vs_reference": slow / fast},
-        {"case": "generate_world, reference (pairwise loop, trailing-axis norm)", "median_ms": slow * 1e3,
-         "ratio_vs_reference": 1.0},
-    ]
+    rows = against(slow, [("generate_world (row-wise thinning, x/y distances)", fast),
+                          ("generate_world, reference (pairwise loop, trailing-axis norm)", slow)])
     report("outdoor_world", rows)
     return rows
 

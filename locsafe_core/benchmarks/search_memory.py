@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from ..planning.search_memory import _BLOCKED, SearchMemory
-from . import report
+from . import against, report
 
 
 class DenseSearchMemory(SearchMemory):
@@ -48,11 +48,8 @@ def _median_step(memory_class: type, steps: int, seed: int = 0) -> float:
 def main(steps: int = 500) -> list[dict]:
     stencil = _median_step(SearchMemory, steps)
     dense = _median_step(DenseSearchMemory, steps)
-    rows = [
-        {"case": "search memory step, stencil cell costs (40 landmarks, 0.5 m grid)",
-         "median_ms": stencil * 1e3, "ratio_vs_dense": dense / stencil},
-        {"case": "search memory step, dense cells x landmarks", "median_ms": dense * 1e3, "ratio_vs_dense": 1.0},
-    ]
+    rows = against(dense, [("search memory step, stencil cell costs (40 landmarks, 0.5 m grid)", stencil),
+                           ("search memory step, dense cells x landmarks", dense)], column="ratio_vs_dense")
     report("search_memory", rows)
     return rows
 

@@ -278,3 +278,11 @@ def test_bearing_hysteresis_and_memory_clearance_are_checked_and_reach_the_memor
             OutdoorNavConfig(bearing_hysteresis=bad)
     with pytest.raises(ValueError, match="memory_clearance"):
         OutdoorNavConfig(goal_input="waypoint", memory_clearance=0.0)
+
+
+def test_env_step_benchmark_runs(monkeypatch, tmp_path):
+    from locsafe_core.benchmarks import outdoor_env as bench
+
+    monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path))
+    rows = bench.main(steps=20)
+    assert [r["ratio_vs_loop"] for r in rows][1] == 1.0 and all(r["median_ms"] > 0 for r in rows)

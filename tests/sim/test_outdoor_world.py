@@ -116,3 +116,12 @@ def test_thinning_and_distances_match_their_loop_references():
         np.testing.assert_array_equal(fast.landmarks, slow.landmarks)
         np.testing.assert_array_equal(fast.start, slow.start)
         np.testing.assert_array_equal(fast.goal, slow.goal)
+
+
+def test_world_generation_benchmark_runs(monkeypatch, tmp_path):
+    from locsafe_core.benchmarks import outdoor_world as bench
+
+    monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path))
+    rows = bench.main(worlds=3)
+    assert rows[1]["ratio_vs_reference"] == 1.0 and rows[0]["median_ms"] > 0
+    assert (tmp_path / "benchmarks" / "outdoor_world.json").is_file()
