@@ -40,6 +40,18 @@ import numpy as np
 LAYOUTS = ("yard", "courtyard", "clusters", "scattered")
 
 
+def point_distances(xy: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance from point(s) ``(..., 2)`` to each of ``points`` ``(L, 2)``: ``(..., L)``.
+
+    x and y are summed apart: the same sums as a norm over a trailing axis, bit
+    for bit, without its ``(..., L, 2)`` temporary (several times faster on a
+    map grid, ``benchmarks.outdoor_world``)."""
+    xy = np.asarray(xy, dtype=float)
+    dx = xy[..., 0, None] - points[:, 0]
+    dy = xy[..., 1, None] - points[:, 1]
+    return np.sqrt(dx * dx + dy * dy)
+
+
 @dataclass(frozen=True)
 class OutdoorWorld:
     """Landmarks ``(L, 2)``, obstacle radius, start pose ``(x, y, theta)``, goal ``(x, y)``."""
@@ -64,12 +76,7 @@ class OutdoorWorld:
 
     def distances(self, xy: np.ndarray) -> np.ndarray:
         """Distance from point(s) ``(..., 2)`` to every landmark: ``(..., L)``."""
-        xy = np.asarray(xy, dtype=float)
-        # x and y apart: the same sums as a norm over a trailing axis, bit for bit,
-        # without its (..., L, 2) temporary (several times faster on a map grid)
-        dx = xy[..., 0, None] - self.landmarks[:, 0]
-        dy = xy[..., 1, None] - self.landmarks[:, 1]
-        return np.sqrt(dx * dx + dy * dy)
+        return point_distances(xy, self.landmarks)
 
     def landmarks_in_range(self, xy: np.ndarray, max_range: float) -> np.ndarray:
         """How many landmarks lie within ``max_range`` of point(s) ``(..., 2)``."""
@@ -165,8 +172,7 @@ def _thin(lm: np.ndarray, min_gap: float) -> np.ndarray:
     n = len(lm)
     if n < 2:
         return lm[:n]
-    diff = lm[:, None] - lm[None]
-    near = np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1]) < min_gap
+    near = point_distances(lm, lm) < min_gap
     keep = np.ones(n, dtype=bool)
     for i in range(n - 1):  # a loop over landmarks, each step one row of the matrix
         if keep[i]:

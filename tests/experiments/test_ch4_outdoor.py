@@ -354,3 +354,15 @@ def test_further_test_tasks_follow_the_test_tasks_and_miss_validation():
     further = outdoor.test_seeds(outdoor.FURTHER_TEST_TASKS.pick("paper"), start=len(first))
     assert further[0] == first[-1] + 1 and len(further) == 300
     assert not set(further) & set(outdoor.validation_seeds(100)) and not set(further) & set(first)
+
+
+def test_mean_success_by_layout_averages_seeds_on_the_same_tasks():
+    def run(outcomes, layouts=("yard", "yard", "clusters")):
+        n = len(outcomes)
+        return outdoor.Evaluation(np.arange(n), np.array(outcomes), np.zeros(n, bool), np.ones(n, int),
+                                  np.zeros(n), layouts=np.array(layouts))
+
+    a, b = run(["success", "collision", "success"]), run(["success", "success", "lost"])
+    assert outdoor.mean_success_by_layout([a, b]) == {"clusters": (1, 0.5), "yard": (2, 0.75)}
+    with pytest.raises(ValueError, match="same tasks"):
+        outdoor.mean_success_by_layout([a, run(["success"] * 3, ("yard", "clusters", "clusters"))])

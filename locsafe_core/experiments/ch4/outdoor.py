@@ -157,6 +157,16 @@ class Evaluation:
         return out
 
 
+def mean_success_by_layout(evaluations: Sequence[Evaluation]) -> dict[str, tuple[int, float]]:
+    """Layout -> (tasks in it, success rate averaged over ``evaluations``), for
+    evaluations of several seeds on the same tasks."""
+    per_seed = [e.success_by_layout() for e in evaluations]
+    if any(list(p) != list(per_seed[0]) or [n for n, _ in p.values()] != [n for n, _ in per_seed[0].values()]
+           for p in per_seed):
+        raise ValueError("mean_success_by_layout needs evaluations on the same tasks")
+    return {k: (n, float(np.mean([p[k][1] for p in per_seed]))) for k, (n, _) in per_seed[0].items()}
+
+
 def test_seeds(n: int, start: int = 0) -> np.ndarray:
     """Test tasks ``start`` to ``start + n - 1`` (the thesis's 100 are the first)."""
     return TEST_SEED_BASE + start + np.arange(n)
@@ -417,7 +427,8 @@ def warm_start_weights(cfg: TrainConfig) -> dict[str, torch.Tensor]:
 
 
 def clock_settings(cfg: TrainConfig) -> dict:
-    """The per-episode schedules of Algorithm 1 (epsilon, target copy) as
+    """The per-episode schedules of Algorithm 1 (epsilon, target copy) and, with
+    ``cfg.learning_rate_end``, the falling learning rate, as
     :class:`~locsafe_core.rl.episode_schedule.EpisodeClock` arguments."""
     schedule = dict(epsilon_decay=cfg.epsilon_decay, epsilon_start=cfg.epsilon_start, epsilon_min=cfg.epsilon_min,
                     target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
