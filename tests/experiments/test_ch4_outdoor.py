@@ -54,6 +54,8 @@ def test_agent_configs():
     ({"warm_start": "paper/ch4.outdoor.agent_c/x"}, "warm_start .* needs a memory"),
     ({"epsilon_start": 1.5}, "epsilon_start must lie in"),
     ({"epsilon_start": 0.001}, "epsilon_start must lie in"),
+    ({"weight_average": 1.5}, "weight_average must lie in"),
+    ({"weight_average": float("nan")}, "weight_average must lie in"),
 ])
 def test_train_config_refuses_bad_combinations_by_name(options, match):
     with pytest.raises(ValueError, match=match):
@@ -100,7 +102,8 @@ LSTM = {"lstm_hidden": 8, "sequence_length": 4, "burn_in": 2}
                                      {"double_q": True}, {"loss": "mse"}, {**LSTM, "validation_tasks": 2},
                                      {**LSTM, "stored_state": True},
                                      {"priority_exponent": 0.6, "loss": "mse"},
-                                     {"learning_rate_end": 2.5e-5, "loss": "mse"}])
+                                     {"learning_rate_end": 2.5e-5, "loss": "mse"},
+                                     {"weight_average": 0.5, "validation_tasks": 2}])
 def test_training_resumes_from_checkpoint(monkeypatch, options):
     """A run interrupted after its first checkpoint continues from it (with
     the symmetric replay buffer, Double DQN and the recurrent learner, whose
@@ -182,6 +185,36 @@ def test_learning_rate_schedule_is_linear_in_episodes_and_reaches_the_optimiser(
     assert seen[0] <= cfg.learning_rate and seen[-1] < seen[0]
     last_episode = (cfg.episodes - 1) / cfg.episodes  # the last update falls in the last episode
     assert seen[-1] == pytest.approx(cfg.learning_rate + (2.5e-5 - cfg.learning_rate) * last_episode)
+
+
+def test_weight_average_is_what_is_evaluated_and_kept(monkeypatch):
+    """With ``weight_average`` the training is unchanged and the evaluated,
+    kept and returned network is the running average of the online weights
+    at episode ends (rate 1: the online network itself)."""
+    from locsafe_core.rl.weight_average import WeightAverage
+
+    plain = train_or_load(outdoor.AGENT_C, "smoke")
+    last = train_or_load(outdoor.AGENT_C, "smoke", weight_average=1.0)
+    assert last.metrics["curve"] == plain.metrics["curve"]
+    for k, v in plain.state["q_network"].items():
+        assert torch.equal(v, last.state["q_network"][k])
+
+    online: list[dict] = []
+    real_update = WeightAverage.update
+
+    def recording(self, weights):
+        online.append({k: v.clone() for k, v in weights.items()})
+        real_update(self, weights)
+
+    monkeypatch.setattr(WeightAverage, "update", recording)
+    averaged = train_or_load(outdoor.AGENT_C, "smoke", weight_average=0.5)
+    assert torch.equal(averaged.state["episode_returns"], plain.state["episode_returns"])  # same training
+    assert len(online) == averaged.metrics["episodes"]  # one update per episode end
+    expected = WeightAverage(0.5)
+    for w in online:
+        real_update(expected, w)
+    for k, v in expected.state_dict().items():
+        assert torch.equal(averaged.state["q_network"][k], v)
 
 
 def test_train_agents_uses_stored_paper_seeds_only(monkeypatch):

@@ -48,6 +48,7 @@ from ...repro.provenance import LATER_OPTION
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
 from ...rl.evaluation import RecurrentBatchPolicy, run_episodes
+from ...rl.weight_average import WeightAverage
 from ...runtime import configure_torch, seed_everything
 from .route_oracle import PrivilegedPolicy, RouteFollower
 
@@ -269,6 +270,11 @@ class TrainConfig:
     #: Learning rate at the last episode (ours), reached linearly in episodes
     #: from ``learning_rate``; None keeps Table 4.1's rate throughout.
     learning_rate_end: float | None = field(default=None, metadata=LATER_OPTION)
+    #: Evaluate, choose and keep an exponential average of the online
+    #: network's weights, updated at every episode end with this rate
+    #: (ours; :mod:`locsafe_core.rl.weight_average`); 0 evaluates the online
+    #: network, as the thesis does. Training itself is unchanged.
+    weight_average: float = field(default=0.0, metadata=LATER_OPTION)
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
@@ -293,6 +299,8 @@ class TrainConfig:
         if self.learning_rate_end is not None and not (0.0 < self.learning_rate_end <= self.learning_rate):
             raise ValueError(f"learning_rate_end must lie in (0, learning_rate={self.learning_rate!r}], "
                              f"got {self.learning_rate_end!r}")
+        if not (np.isfinite(self.weight_average) and 0.0 <= self.weight_average <= 1.0):
+            raise ValueError(f"weight_average must lie in [0, 1], got {self.weight_average!r}")
         if self.lstm_hidden:
             if self.learning_rate_end is not None:
                 raise ValueError("learning_rate_end is supported by the memoryless learner only (lstm_hidden = 0)")
@@ -388,9 +396,13 @@ class _SB3Learner:
                 raise ValueError(f"{resume_from}: checkpoint replay has n_steps={stored_n}, "
                                  f"config wants {cfg.n_steps}")
 
+    def live_weights(self) -> dict[str, torch.Tensor]:
+        """The online network's weights themselves (not a copy)."""
+        return self.model.q_net.q_net.state_dict()
+
     def network(self) -> nn.Module:
         network = q_network(74, self.cfg.hidden, 5)
-        network.load_state_dict(self.model.q_net.q_net.state_dict())
+        network.load_state_dict(self.live_weights())
         return network
 
     def save(self, directory) -> None:
@@ -454,6 +466,10 @@ class _RecurrentLearner:
             self.agent = RecurrentDQN.load(resume_from)
         self.clock = EpisodeClock(**clock, copy_target=self.agent.copy_target)
 
+    def live_weights(self) -> dict[str, torch.Tensor]:
+        """The online network's weights themselves (not a copy)."""
+        return self.agent.q_net.state_dict()
+
     def network(self) -> nn.Module:
         network = copy.deepcopy(self.agent.q_net)
         network.eval()
@@ -478,6 +494,9 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     With ``cfg.validation_tasks``, also scores each evaluated network on that
     many validation tasks and returns the best of them, not the last, with
     its test success rate as ``final_success_rate`` (early stopping).
+    With ``cfg.weight_average``, every evaluated (and the returned) network
+    is the running average of the online weights
+    (:class:`~locsafe_core.rl.weight_average.WeightAverage`).
     With ``cfg.lstm_hidden``, the Q network has an LSTM memory."""
     configure_torch()
     seed_everything(cfg.seed)
@@ -500,19 +519,29 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
 
         learner = _SB3Learner(cfg, Monitor(env), clock, ckpt if resumed else None)
     schedule = learner.clock
+    average = WeightAverage(cfg.weight_average) if cfg.weight_average else None
     if resumed:
         saved = json.loads((ckpt / "schedule.json").read_text())
         schedule.load_state(saved["schedule"])
         curve = saved["curve"]
         if (ckpt / "best.pt").is_file():
             kept_weights = (ckpt / "best.pt").read_bytes()
+        if average is not None:
+            average = WeightAverage.from_state(torch.load(ckpt / "average.pt", weights_only=True))
+
+    def evaluated_network() -> nn.Module:
+        """The network under evaluation: the online one, or its weight average."""
+        network = learner.network()
+        if average is not None and average.updates:  # (before the first episode: the initial weights)
+            network.load_state_dict(average.state_dict())
+        return network
 
     bar = ctx.progress(total=cfg.episodes, desc=f"agent {cfg.agent} (seed {cfg.seed})",
                        initial=schedule.episodes, unit="ep")
 
     def evaluate_now(episodes: int) -> None:
         nonlocal kept_weights
-        network = learner.network()
+        network = evaluated_network()
         result = evaluate(greedy(network), eval_config, seeds)
         curve["episode"].append(episodes)
         curve["success_rate"].append(result.success_rate)
@@ -535,10 +564,14 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
             learner.save(tmp)
             if kept_weights is not None:
                 (tmp / "best.pt").write_bytes(kept_weights)
+            if average is not None:
+                torch.save(average.state(), tmp / "average.pt")
             atomic.write_json(tmp / "schedule.json", {"schedule": schedule.state(), "curve": curve})
 
-    schedule.hooks = [(1, lambda _e: bar.update(1)), (cfg.eval_every, evaluate_now),
-                      (cfg.checkpoint_every, checkpoint)]
+    schedule.hooks = [(1, lambda _e: bar.update(1))]
+    if average is not None:  # before the evaluation, which then sees this episode's weights
+        schedule.hooks.append((1, lambda _e: average.update(learner.live_weights())))
+    schedule.hooks += [(cfg.eval_every, evaluate_now), (cfg.checkpoint_every, checkpoint)]
     if not resumed:
         evaluate_now(0)
     learner.learn(resumed)
@@ -546,7 +579,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     if not curve["episode"] or curve["episode"][-1] != schedule.episodes:
         evaluate_now(schedule.episodes)
 
-    weights = _weights(learner.network())
+    weights = _weights(evaluated_network())
     final_success = curve["success_rate"][-1]
     selection = {}
     if cfg.validation_tasks:
