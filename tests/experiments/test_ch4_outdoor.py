@@ -84,6 +84,23 @@ def test_route_oracle_reaches_every_goal_on_ground_truth():
     assert result.success_rate == 1.0 and not result.ever_lost.any()
 
 
+def test_safe_route_lengths_are_routes_of_the_tasks():
+    """Each task's safe route runs from its start to its goal, so it is at
+    least the straight line; every drawn world has one."""
+    from locsafe_core.envs.outdoor_nav import OutdoorNavEnv
+
+    cfg = outdoor.env_config("C", "thesis")
+    seeds = outdoor.test_seeds(5)
+    lengths = outdoor.safe_route_lengths(cfg, seeds)
+    env = OutdoorNavEnv(cfg)
+    straight = []
+    for s in seeds:
+        env.reset(seed=int(s))
+        straight.append(np.linalg.norm(env.world.goal - env.world.start[:2]))
+    assert np.all(np.isfinite(lengths)) and np.all(lengths >= np.array(straight) - 1e-9)
+    assert np.array_equal(lengths, outdoor.safe_route_lengths(cfg, seeds))
+
+
 def test_smoke_training_trains_loads_and_targets_copy():
     res = train_or_load(outdoor.AGENT_C, "smoke")
     assert not res.loaded and res.metrics["episodes"] == 4

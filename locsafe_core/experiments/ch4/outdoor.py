@@ -197,6 +197,22 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray] | RecurrentBatchPolicy |
                       np.array([e.world.layout for e in envs], dtype=str))
 
 
+def safe_route_lengths(config: OutdoorNavConfig, seeds: Sequence[int]) -> np.ndarray:
+    """Length in metres of each task's shortest localisation-safe route on the
+    *true* map (:func:`~locsafe_core.sim.outdoor_world.safe_route`, the route
+    every world is drawn to have; NaN where none): the distance a robot that
+    knew the map would drive, the yardstick for the time limit."""
+    from ...sim.outdoor_world import safe_route
+
+    env = OutdoorNavEnv(config)
+    lengths = []
+    for seed in np.asarray(seeds, dtype=int):
+        env.reset(seed=int(seed))
+        route = safe_route(env.world, config.sensing_range, max(1, config.min_landmarks))
+        lengths.append(np.nan if route is None else float(np.sum(np.linalg.norm(np.diff(route, axis=0), axis=1))))
+    return np.array(lengths)
+
+
 # -- training ------------------------------------------------------------------------------
 
 
