@@ -259,6 +259,11 @@ def safe_path_exists(world: OutdoorWorld, sensing_range: float = 5.0, min_landma
     return bool(a and a == b)
 
 
+def path_length(points: np.ndarray) -> float:
+    """Length in metres of the polyline through ``points`` ``(K, 2)``."""
+    return float(np.linalg.norm(np.diff(np.asarray(points, dtype=float), axis=0), axis=1).sum())
+
+
 def safe_route(world: OutdoorWorld, sensing_range: float = 5.0, min_landmarks: int = 2,
                resolution: float = 0.5, clearance: float = 1.3) -> np.ndarray | None:
     """Shortest route ``(K, 2)`` over safe cells (8-connected), or None.

@@ -125,3 +125,10 @@ def test_world_generation_benchmark_runs(monkeypatch, tmp_path):
     rows = bench.main(worlds=3)
     assert rows[1]["ratio_vs_reference"] == 1.0 and rows[0]["median_ms"] > 0
     assert (tmp_path / "benchmarks" / "outdoor_world.json").is_file()
+
+
+def test_path_length_of_a_hand_drawn_polyline():
+    from locsafe_core.sim.outdoor_world import path_length
+
+    assert path_length(np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 10.0]])) == 11.0
+    assert path_length(np.array([[1.0, 2.0]])) == 0.0

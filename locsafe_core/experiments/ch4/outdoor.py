@@ -202,14 +202,14 @@ def safe_route_lengths(config: OutdoorNavConfig, seeds: Sequence[int]) -> np.nda
     *true* map (:func:`~locsafe_core.sim.outdoor_world.safe_route`, the route
     every world is drawn to have; NaN where none): the distance a robot that
     knew the map would drive, the yardstick for the time limit."""
-    from ...sim.outdoor_world import safe_route
+    from ...sim.outdoor_world import path_length, safe_route
 
     env = OutdoorNavEnv(config)
     lengths = []
     for seed in np.asarray(seeds, dtype=int):
         env.reset(seed=int(seed))
         route = safe_route(env.world, config.sensing_range, max(1, config.min_landmarks))
-        lengths.append(np.nan if route is None else float(np.sum(np.linalg.norm(np.diff(route, axis=0), axis=1))))
+        lengths.append(np.nan if route is None else path_length(route))
     return np.array(lengths)
 
 

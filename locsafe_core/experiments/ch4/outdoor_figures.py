@@ -17,7 +17,7 @@ from ...plotting.curves import plot_mean_band
 from ...plotting.diagrams import Arrow, Box, draw_block_diagram, draw_network
 from ...plotting.outdoor import draw_episode, draw_search_memory, draw_world, episode_grid
 from ...sim.landmarks import range_bearing
-from ...sim.outdoor_world import generate_world, safe_route, straight_line_blind_fraction
+from ...sim.outdoor_world import generate_world, path_length, safe_route, straight_line_blind_fraction
 from ...slam.trilateration import likelihood_modes, range_log_likelihood
 from . import outdoor
 
@@ -399,9 +399,7 @@ def divergence_figure(evaluation: outdoor.Evaluation, diverged: Pick, wrong: Pic
 
 def detour_ratio(record, world) -> float:
     """Length of the true path over the straight start-goal distance."""
-    path = np.asarray(record.true_path)[:, :2]
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
-                 / max(np.linalg.norm(world.goal - world.start[:2]), 1e-9))
+    return path_length(np.asarray(record.true_path)[:, :2]) / max(np.linalg.norm(world.goal - world.start[:2]), 1e-9)
 
 
 def search_memory_figure(network, config: OutdoorNavConfig, seed: int,
