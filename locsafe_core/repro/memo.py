@@ -11,6 +11,8 @@ reported and recomputed.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import pickle
 import warnings
 from typing import Any, Callable, TypeVar
@@ -38,3 +40,28 @@ def cached(name: str, config: Any, compute: Callable[[], T], *, version: int = 1
     value = compute()
     atomic.write_bytes(path, pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL))
     return value
+
+
+@functools.lru_cache(maxsize=None)
+def source_digest(paths: tuple[str, ...]) -> str:
+    """SHA-256 of the library's source files under ``paths`` (relative to the
+    ``locsafe_core`` package: a folder counts every ``.py`` file below it), so
+    a cache key can name the code that computed a value. Read once per process."""
+    root = _package_root()
+    h = hashlib.sha256()
+    for rel in paths:
+        target = root / rel
+        if not target.exists():
+            raise FileNotFoundError(f"source_digest: no {rel!r} under {root}")
+        files = sorted(target.rglob("*.py")) if target.is_dir() else [target]
+        for f in files:
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _package_root():
+    """The ``locsafe_core`` package folder."""
+    from pathlib import Path
+
+    return Path(__file__).resolve().parents[1]

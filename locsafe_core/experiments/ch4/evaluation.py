@@ -12,6 +12,8 @@ map-knowing :class:`~.route_oracle.RouteFollower` as a yardstick, and
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -25,18 +27,59 @@ from .route_oracle import PrivilegedPolicy, RouteFollower
 from .tasks import PROTOCOLS, env_config, test_seeds
 
 
+class Greedy:
+    """``(n, 74)`` observations -> ``(n,)`` greedy actions (argmax_a Q) of ``network``."""
+
+    def __init__(self, network: nn.Module):
+        self.network = network
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return self.network(torch.as_tensor(obs, dtype=torch.float32)).argmax(dim=1).numpy()
+
+    def cache_key(self) -> dict:
+        """What identifies this policy in the evaluation cache: its weights."""
+        return {"greedy": network_digest(self.network)}
+
+
 def greedy(network: nn.Module):
-    """``(n, 74)`` observations -> ``(n,)`` greedy actions (argmax_a Q); for a
-    network with a memory, a :class:`~locsafe_core.rl.evaluation.RecurrentBatchPolicy`."""
+    """The greedy policy of ``network`` (:class:`Greedy`); for a network with a
+    memory, a :class:`~locsafe_core.rl.evaluation.RecurrentBatchPolicy`."""
     from ...rl.recurrent_dqn import RecurrentGreedy, RecurrentQNetwork
 
     if isinstance(network, RecurrentQNetwork):
         return RecurrentGreedy(network)
+    return Greedy(network)
 
-    def act(obs: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return network(torch.as_tensor(obs, dtype=torch.float32)).argmax(dim=1).numpy()
-    return act
+
+def network_digest(network: nn.Module) -> str:
+    """SHA-256 of a network's parameters and buffers (names, shapes, values)."""
+    h = hashlib.sha256()
+    for name, tensor in sorted(network.state_dict().items()):
+        array = tensor.detach().cpu().contiguous().numpy()
+        h.update(f"{name}{tuple(array.shape)}{array.dtype}".encode())
+        h.update(array.tobytes())
+    return h.hexdigest()
+
+
+def policy_key(policy) -> dict | None:
+    """The evaluation cache's name for ``policy``, or ``None`` (not cacheable):
+    a :class:`Greedy` network by its weights, a privileged driver (the oracle,
+    the search driver) by its class and public settings."""
+    if hasattr(policy, "cache_key"):
+        return policy.cache_key()
+    if isinstance(policy, PrivilegedPolicy):
+        settings = {k: v for k, v in sorted(vars(policy).items()) if not k.startswith("_")}
+        return {"driver": f"{type(policy).__module__}.{type(policy).__qualname__}", "settings": repr(settings)}
+    return None
+
+
+#: The code an evaluation runs through: the task, its simulation, FastSLAM,
+#: the search memory, the episode loop, the drivers and this module. A change
+#: to any of these files gives every cached evaluation a new key.
+EVALUATED_CODE = ("envs", "sim", "slam", "planning", "rl",
+                  "experiments/ch4/evaluation.py", "experiments/ch4/route_oracle.py",
+                  "experiments/ch4/search_driver.py", "experiments/ch4/tasks.py")
 
 
 @dataclass
@@ -51,9 +94,42 @@ class Evaluation:
     records: list[EpisodeRecord] | None = None
     worlds: list | None = None
     layouts: np.ndarray | None = None  # (n,) layout name of each task's world
+    #: (n,) true distance to the goal, m, when the episode ended
+    final_goal_distances: np.ndarray | None = None
+    #: d_gmin of the task, m: a believed arrival is an estimate within it
+    goal_radius: float = 1.0
 
     def rate(self, outcome: str) -> float:
         return float(np.mean(self.outcomes == outcome))
+
+    @property
+    def arrived(self) -> np.ndarray:
+        """(n,) bool: the episode ended at a believed arrival (estimate within d_gmin)."""
+        return np.isin(self.outcomes, ("success", "false_arrival"))
+
+    def arrival_distances(self) -> np.ndarray:
+        """True distance to the goal, m, at each believed arrival (the episodes that had one)."""
+        if self.final_goal_distances is None:
+            raise ValueError("this evaluation did not keep the final goal distances")
+        return self.final_goal_distances[self.arrived]
+
+    def with_success_radius(self, radius: float) -> "Evaluation":
+        """The same episodes scored by another success radius: a believed
+        arrival is a success when the true position lies within ``radius`` of
+        the goal, a false arrival otherwise (no episode is re-run)."""
+        if not (np.isfinite(radius) and radius > 0):
+            raise ValueError(f"radius must be a positive number, got {radius!r}")
+        if self.final_goal_distances is None:
+            raise ValueError("this evaluation did not keep the final goal distances")
+        outcomes = self.outcomes.copy()
+        outcomes[self.arrived] = np.where(self.final_goal_distances[self.arrived] < radius,
+                                          "success", "false_arrival")
+        return dataclasses.replace(self, outcomes=outcomes)
+
+    def strict(self) -> "Evaluation":
+        """Scored by the strict rule: success only with the true position within
+        d_gmin, the radius the believed arrival is judged by."""
+        return self.with_success_radius(self.goal_radius)
 
     def success_by_layout(self) -> dict[str, tuple[int, float]]:
         """Layout -> (number of tasks, success rate) over the tasks drawn in that layout."""
@@ -90,13 +166,29 @@ def mean_success_by_layout(evaluations: Sequence[Evaluation]) -> dict[str, tuple
 
 def evaluate(policy: Callable[[np.ndarray], np.ndarray] | RecurrentBatchPolicy | PrivilegedPolicy,
              config: OutdoorNavConfig,
-             seeds: Sequence[int], *, keep_records: bool = False) -> Evaluation:
+             seeds: Sequence[int], *, keep_records: bool = False, cache: bool = True) -> Evaluation:
     """Run one episode per seed, all in lockstep; the policy sees a batch per
     step (a :class:`~.route_oracle.PrivilegedPolicy` gets the live
-    environments instead of their observations)."""
+    environments instead of their observations).
+
+    With ``cache`` (and a policy :func:`policy_key` can name), the result is
+    computed once per policy, task config, seeds and :data:`EVALUATED_CODE`
+    and read back afterwards, from any page (:func:`~locsafe_core.repro.memo.cached`);
+    the tests check that a cached evaluation equals a live one."""
     seeds = np.asarray(seeds, dtype=int)
     if seeds.size == 0:
         raise ValueError("evaluate needs at least one seed")
+    key = policy_key(policy) if cache else None
+    if key is None:
+        return _run(policy, config, seeds, keep_records)
+    from ...repro import memo
+
+    ident = {"policy": key, "config": dataclasses.asdict(config), "seeds": seeds.tolist(),
+             "keep_records": keep_records, "code": memo.source_digest(EVALUATED_CODE)}
+    return memo.cached("ch4.evaluation", ident, lambda: _run(policy, config, seeds, keep_records))
+
+
+def _run(policy, config: OutdoorNavConfig, seeds: np.ndarray, keep_records: bool) -> Evaluation:
     envs = [OutdoorNavEnv(config) for _ in seeds]
     privileged = isinstance(policy, PrivilegedPolicy)
     run = run_episodes(policy.act if privileged else policy, envs, seeds, sees_envs=privileged)
@@ -105,7 +197,9 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray] | RecurrentBatchPolicy |
                       run.lengths, run.returns,
                       [e.record for e in envs] if keep_records else None,
                       [e.world for e in envs] if keep_records else None,
-                      np.array([e.world.layout for e in envs], dtype=str))
+                      np.array([e.world.layout for e in envs], dtype=str),
+                      np.array([i["true_goal_distance"] for i in run.final_infos], dtype=float),
+                      float(config.goal_radius))
 
 
 #: The settings compared on the same test tasks: (agent, what it is run on, protocol).
