@@ -8,6 +8,13 @@ A verdict needs to know which way a number is better. That is read from the
 number's key by :data:`DIRECTION_RULES` (first match wins): success rates and
 rewards are better higher, errors, failure rates, times and episodes to learn
 lower, and anything else (a setting, a count) must match the thesis's value.
+
+A recorded number whose key extends a thesis key by a dot
+(``success_rate_after_3000_episodes.lenient_2m`` beside the thesis's
+``success_rate_after_3000_episodes``) is a *reading* of that thesis number
+under another rule or on part of the tasks: the headline table sets it on
+its own line beneath the thesis number, against the same thesis value, and
+the counts of reproduced and met thesis numbers leave it out.
 """
 
 from __future__ import annotations
@@ -116,6 +123,8 @@ class NumberRow:
     difference: float | None
     direction: str = DEFAULT_DIRECTION
     verdict: str | None = None
+    #: for a reading of a thesis number (module docstring): that number's key
+    reading_of: str | None = None
 
 
 @dataclass
@@ -148,12 +157,26 @@ def _thesis_value(value: Any) -> Any:
     return value
 
 
-def number_row(key: str, thesis: Any, reproduced: Any) -> NumberRow:
-    """One number: the thesis's, ours, the gap (ours - thesis) and the verdict."""
-    how = direction(key)
+def number_row(key: str, thesis: Any, reproduced: Any, reading_of: str | None = None) -> NumberRow:
+    """One number: the thesis's, ours, the gap (ours - thesis) and the verdict
+    (the direction of a reading is its thesis number's)."""
+    how = direction(reading_of or key)
     thesis = _thesis_value(thesis)
     return NumberRow(key, thesis, reproduced, _difference(thesis, reproduced), how,
-                     verdict(thesis, reproduced, how))
+                     verdict(thesis, reproduced, how), reading_of)
+
+
+def _numbers(thesis: dict[str, Any], got: dict[str, Any]) -> list[NumberRow]:
+    """Each thesis number followed by its readings, then every other recorded number."""
+    rows, used = [], set()
+    for key, value in thesis.items():
+        rows.append(number_row(key, value, got.get(key)))
+        used.add(key)
+        for other in got:
+            if other.startswith(key + ".") and other not in thesis:
+                rows.append(number_row(other, value, got[other], reading_of=key))
+                used.add(other)
+    return rows + [number_row(k, None, v) for k, v in got.items() if k not in used]
 
 
 def build() -> list[ScoreRow]:
@@ -166,8 +189,7 @@ def build() -> list[ScoreRow]:
         produced = rec is not None and "error" not in rec
         thesis = entry.thesis_numbers()
         got = rec.get("numbers", {}) if produced else {}
-        keys = list(thesis) + [k for k in got if k not in thesis]
-        numbers = [number_row(k, thesis.get(k), got.get(k)) for k in keys]
+        numbers = _numbers(thesis, got)
         notebook = (rec or {}).get("notebook") or ", ".join(producers.get(entry.id, [])) or None
         rows.append(ScoreRow(
             id=entry.id, title=entry.title, chapter=entry.chapter, kind=entry.kind,
@@ -179,7 +201,7 @@ def build() -> list[ScoreRow]:
 
 
 def summary(rows: list[ScoreRow]) -> dict[str, int]:
-    with_numbers = [n for r in rows for n in r.numbers if n.thesis is not None]
+    with_numbers = [n for r in rows for n in r.numbers if n.thesis is not None and n.reading_of is None]
     return {
         "ids": len(rows),
         "produced": sum(r.produced for r in rows),
@@ -265,7 +287,8 @@ def headline_table(rows: list[ScoreRow], *, link_notebooks: bool = True) -> str:
                 continue
             table.append({
                 "item": _item_cell(r, link_notebooks) if first else "",
-                "quantity": quantity_label(n.key),
+                "quantity": (f"↳ {quantity_label(n.key.removeprefix(n.reading_of + '.'))}"
+                             if n.reading_of else quantity_label(n.key)),
                 "thesis": format_number(n.thesis),
                 "ours": format_number(n.reproduced),
                 "gap": _gap(n),

@@ -122,3 +122,22 @@ def test_markdown_headline_then_folded_chapters():
     assert "| `fig4.12` | plot | yes | smoke | `chapters/ch4_ugv/03_outdoor_agents.md` |" in chapter4
     assert "| Figure 4.12 | C · thesis · success | 0.4 | smoke |" in chapter4
     assert "C · thesis · success" not in head
+
+
+def test_readings_of_a_thesis_number_sit_beneath_it_and_are_not_counted():
+    record_result("fig4.12", budget="paper", numbers={
+        "success_rate_after_3000_episodes": 0.41, "tests_per_evaluation": 100,
+        "success_rate_after_3000_episodes.lenient_2m": 0.68,
+        "success_rate_after_3000_episodes.layout_yard": 0.88, "C.thesis.success": 0.68})
+    rows = {r.id: r for r in scoreboard.build()}
+    keys = [n.key for n in rows["fig4.12"].numbers]
+    assert keys[0] == "success_rate_after_3000_episodes"
+    assert set(keys[1:3]) == {"success_rate_after_3000_episodes.lenient_2m",
+                              "success_rate_after_3000_episodes.layout_yard"}
+    nums = {n.key: n for n in rows["fig4.12"].numbers}
+    yard = nums["success_rate_after_3000_episodes.layout_yard"]
+    assert yard.thesis == 0.8 and yard.verdict == MET and yard.reading_of == "success_rate_after_3000_episodes"
+    assert nums["success_rate_after_3000_episodes.lenient_2m"].verdict == "short by 0.12"
+    assert scoreboard.summary(list(rows.values()))["met_numbers"] == 1  # tests_per_evaluation only
+    lines = scoreboard.headline_table(list(rows.values()), link_notebooks=False).splitlines()
+    assert "|  | ↳ layout yard | 0.8 | 0.88 | +0.08 | met | paper |" in lines
