@@ -15,7 +15,7 @@ def test_list_and_scoreboard(capsys):
     assert fig412["produced"] is False
     assert fig412["numbers"][0] == {"key": "success_rate_after_3000_episodes", "thesis": 0.8,
                                     "reproduced": None, "difference": None,
-                                    "direction": "higher", "verdict": "not yet produced"}
+                                    "direction": "higher", "verdict": "not yet produced", "reading_of": None}
 
 
 def test_run_unknown_id_and_unproduced_id(capsys):
