@@ -13,6 +13,10 @@ no valid stored one exists:
   happens only when asked for (``train_paper=True``, ``LOCSAFE_TRAIN_PAPER=1``
   or ``python -m locsafe_core.repro train NAME --budget paper``).
 
+:func:`train_or_load_many` does the same for several requests, training the
+ones that must train side by side in worker processes
+(:mod:`locsafe_core.repro.parallel`).
+
 The ``train`` function receives a :class:`TrainContext` with a progress bar
 factory and a checkpoint store, so a long run resumes where it stopped.
 """
@@ -248,3 +252,131 @@ def train_or_load(
     ctx.clear_checkpoint()
     return TrainedResult(experiment.name, requested, requested, config,
                          art.state, art.metrics, art.provenance, dest, loaded=False)
+
+
+#: One request of :func:`train_or_load_many`: an experiment and its config overrides.
+Request = tuple[Experiment, Mapping[str, Any]]
+
+
+def train_or_load_many(
+    requests: "list[Request] | tuple[Request, ...]",
+    budget: "Budget | str | None" = None,
+    *,
+    train_paper: bool | None = None,
+    retrain: bool = False,
+    workers: int | None = None,
+    desc: str | None = None,
+) -> list[TrainedResult]:
+    """``[train_or_load(exp, budget, **overrides) for exp, overrides in requests]``,
+    the trainings run side by side (:func:`locsafe_core.repro.parallel.map_jobs`).
+
+    Requests whose stored artifact exists (at ``budget``, or at ``ci`` where
+    ``train_or_load`` falls back to it) are loaded here. The others are trained
+    in worker processes, each by ``train_or_load`` itself, which writes its
+    artifact atomically where a sequential call would; then every result is
+    loaded here by ``train_or_load`` again. The numbers are those of the
+    sequential calls; a result trained by this call says ``loaded=False``, as
+    a sequential call's would. A worker finds its experiment by name in
+    :data:`EXPERIMENTS` after importing the module that defines it, so every
+    experiment must be a module-level object of an importable module.
+    """
+    from . import parallel
+
+    requested = parse_budget(budget) if budget is not None else current_budget()
+    items = [(experiment, dict(overrides)) for experiment, overrides in requests]
+    for experiment, overrides in items:  # a bad request is reported before anything trains
+        experiment.config(requested, **overrides)
+        if EXPERIMENTS.get(experiment.name) is not experiment:
+            raise ValueError(f"experiment {experiment.name!r} is not the one registered under its name "
+                             "(another Experiment took the name); a worker process would find that one")
+    paper_ok = train_paper if train_paper is not None else _train_paper_requested()
+    to_train = {i for i, (experiment, overrides) in enumerate(items)
+                if _trains(experiment, requested, overrides, paper_ok, retrain)}
+    jobs: dict[tuple[str, str], _TrainJob] = {}  # one training per distinct config
+    for i in sorted(to_train):
+        experiment, overrides = items[i]
+        key = (experiment.name, experiment.config_hash(experiment.config(requested, **overrides)))
+        jobs.setdefault(key, _TrainJob(_defining_module(experiment), experiment.name, requested.value,
+                                       overrides, paper_ok, retrain))
+    parallel.map_jobs(_train_job, list(jobs.values()), workers=workers, desc=desc)
+    results = []
+    for i, (experiment, overrides) in enumerate(items):
+        if i in to_train and retrain:  # trained already; load what the worker stored
+            result = _load_retrained(experiment, requested, overrides, paper_ok)
+        else:
+            result = train_or_load(experiment, requested, train_paper=paper_ok, **overrides)
+        if i in to_train:
+            result.loaded = False
+        results.append(result)
+    return results
+
+
+def _trains(experiment: Experiment, requested: Budget, overrides: dict[str, Any], train_paper: bool,
+            retrain: bool) -> bool:
+    """Whether ``train_or_load`` would train for this request (and not load):
+    the same decisions, in the same order. An artifact that exists but is
+    unusable counts as stored: ``train_or_load`` reports and retrains it here."""
+    config = experiment.config(requested, **overrides)
+    if not retrain and experiment.artifact_dir(requested, experiment.config_hash(config)).exists():
+        return False
+    if requested is Budget.PAPER and not train_paper:
+        return _trains(experiment, Budget.CI, overrides, train_paper, retrain)
+    return True
+
+
+def _load_retrained(experiment: Experiment, requested: Budget, overrides: dict[str, Any],
+                    train_paper: bool) -> TrainedResult:
+    """What ``train_or_load(..., retrain=True)`` returned in a worker, read back:
+    at ``paper`` without ``train_paper`` it retrained ``ci`` (even where a
+    paper artifact exists), so the ``ci`` result is loaded."""
+    if requested is Budget.PAPER and not train_paper:
+        result = train_or_load(experiment, Budget.CI, **overrides)
+        result.requested_budget = requested
+        return result
+    return train_or_load(experiment, requested, train_paper=train_paper, **overrides)
+
+
+@dataclass(frozen=True)
+class _TrainJob:
+    """One training of :func:`train_or_load_many`, in picklable form."""
+
+    module: str
+    experiment: str
+    budget: str
+    overrides: dict[str, Any]
+    train_paper: bool
+    retrain: bool
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.overrides.items())
+        return f"{self.experiment} at {self.budget}" + (f" ({args})" if args else "")
+
+
+def _train_job(job: _TrainJob) -> None:
+    """Worker side: import the experiment's module, find it by name, train it."""
+    import importlib
+
+    importlib.import_module(job.module)
+    try:
+        experiment = EXPERIMENTS[job.experiment]
+    except KeyError:
+        raise LookupError(f"module {job.module} registers no experiment {job.experiment!r}") from None
+    train_or_load(experiment, job.budget, train_paper=job.train_paper, retrain=job.retrain, **job.overrides)
+
+
+def _defining_module(experiment: Experiment) -> str:
+    """The name of an importable module holding ``experiment`` as a global
+    (where a worker process finds it)."""
+    import sys
+
+    for name, module in list(sys.modules.items()):
+        if name in {"__main__", "__mp_main__"} or module is None:
+            continue
+        if any(value is experiment for value in list(getattr(module, "__dict__", {}).values())):
+            return name
+    main = sys.modules.get("__main__")
+    if getattr(main, "__file__", None) is not None and any(
+            value is experiment for value in vars(main).values()):
+        return "__main__"
+    raise ValueError(f"experiment {experiment.name!r} is not a global of any importable module; "
+                     "worker processes could not find it (define it in a module)")
