@@ -84,3 +84,15 @@ def test_agreement_counts_the_steps_where_the_student_turns_as_the_teacher():
     assert imitation.agreement(student, episodes) == pytest.approx(2 / 4)
     memory = imitation.student_network(_smoke(lstm_hidden=3))
     assert 0.0 <= imitation.agreement(memory, episodes) <= 1.0
+
+
+def test_teacher_paths_are_the_teachers_drive_read_back_from_the_cache(monkeypatch, tmp_path):
+    monkeypatch.setenv("LOCSAFE_CACHE_DIR", str(tmp_path))
+    config, seeds = tasks.env_config("C", "thesis", max_steps=10), tasks.validation_seeds(2)
+    first = imitation.teacher_paths(config, seeds)
+    assert len(list((tmp_path / "memo").glob("ch4.teacher_paths-*.pkl"))) == 1
+    live = imitation.drive(config, seeds)
+    for (o1, a1), (o2, a2) in zip(imitation.teacher_paths(config, seeds), live):
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(a1, a2)
+    assert len(first) == len(live)

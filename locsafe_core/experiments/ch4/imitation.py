@@ -161,6 +161,19 @@ def drive(env_config: OutdoorNavConfig, seeds: Sequence[int], student: nn.Module
     return driver.episodes()
 
 
+def teacher_paths(env_config: OutdoorNavConfig, seeds: Sequence[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The teacher's own labelled episodes on ``seeds`` (:func:`drive` with no
+    student; what :func:`agreement` scores a student on), computed once per
+    task config, seeds and evaluated code, like an evaluation."""
+    from ...repro import memo
+    from .evaluation import EVALUATED_CODE
+
+    seeds = [int(s) for s in seeds]
+    key = {"config": dataclasses.asdict(env_config), "seeds": seeds,
+           "code": memo.source_digest((*EVALUATED_CODE, "experiments/ch4/imitation.py"))}
+    return memo.cached("ch4.teacher_paths", key, lambda: drive(env_config, seeds))
+
+
 def gather(cfg: ImitationConfig, round_: int, student: nn.Module | None) -> list[tuple[np.ndarray, np.ndarray]]:
     """One round's labelled episodes: the teacher drives in round 0, the student after."""
     share = cfg.first_teacher_share if round_ == 1 else 0.0
