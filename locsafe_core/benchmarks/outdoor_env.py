@@ -7,9 +7,9 @@ the same environment with its filter step replaced by the per-particle loop
 reference of :mod:`locsafe_core.benchmarks.fastslam`, measured in the same
 run. Also the ground-truth variant (no filter) for the cost of the rest, and
 the step with the search memory's waypoint as the goal input
-(``goal_input="waypoint"``: one memory update and one Dijkstra per step), on
-the 0.5 m grid of agent C with a search memory and the 1 m grid of agent C
-following its route (``progress_to="waypoint"``).
+(:class:`~locsafe_core.envs.search_waypoint.SearchWaypoint`: one memory
+update and one Dijkstra per step), on the 0.5 m grid of agent C with a search
+memory and the 1 m grid of agent C following its route (``progress_to="waypoint"``).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from ..envs.outdoor_nav import OutdoorNavEnv
+from ..envs.search_waypoint import SearchWaypoint, SearchWaypointConfig
 from ..slam.fastslam import StepInfo
 from . import against, report
 from .fastslam import reference_step
@@ -36,8 +37,11 @@ def _loop_filter(env: OutdoorNavEnv) -> None:
     slam.step = step
 
 
-def _median_step(localisation: str, loop: bool, steps: int, seed: int = 0, **options) -> float:
-    env = OutdoorNavEnv(localisation=localisation, lost_terminates=False, **options)
+def _median_step(localisation: str, loop: bool, steps: int, seed: int = 0,
+                 search: SearchWaypointConfig | None = None) -> float:
+    env = OutdoorNavEnv(localisation=localisation, lost_terminates=False)
+    if search is not None:
+        env = SearchWaypoint(env, search)
     rng = np.random.default_rng(seed)
     times = []
     episode = 0
@@ -45,7 +49,7 @@ def _median_step(localisation: str, loop: bool, steps: int, seed: int = 0, **opt
         env.reset(seed=seed + episode)
         episode += 1
         if loop:
-            _loop_filter(env)
+            _loop_filter(env.unwrapped)
         done = False
         while not done and len(times) < steps:
             action = int(rng.integers(5))
@@ -60,9 +64,9 @@ def main(steps: int = 2000) -> list[dict]:
     vectorised = _median_step("fastslam", loop=False, steps=steps)
     loop = _median_step("fastslam", loop=True, steps=max(200, steps // 10))
     truth = _median_step("ground_truth", loop=False, steps=steps)
-    searching = _median_step("fastslam", loop=False, steps=steps, goal_input="waypoint")
-    route = _median_step("fastslam", loop=False, steps=steps, goal_input="waypoint", progress_to="waypoint",
-                         memory_resolution=1.0)
+    searching = _median_step("fastslam", loop=False, steps=steps, search=SearchWaypointConfig())
+    route = _median_step("fastslam", loop=False, steps=steps,
+                         search=SearchWaypointConfig(progress_to="waypoint", memory_resolution=1.0))
     rows = against(loop, [("env step, FastSLAM vectorised (100 particles)", vectorised),
                           ("env step, FastSLAM per-particle loop", loop),
                           ("env step, ground truth (no filter)", truth),

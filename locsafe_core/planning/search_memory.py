@@ -31,7 +31,7 @@ which no memoryless policy can do.
 
 :meth:`SearchMemory.waypoint` is the point ``lookahead`` metres down that
 route from the robot, or the goal once it is that close. Feeding it to agent
-C in place of the goal (``OutdoorNavConfig.goal_input = "waypoint"``) gives
+C in place of the goal (:class:`locsafe_core.envs.search_waypoint.SearchWaypoint`) gives
 the network a goal it can reach without searching.
 
 Units are metres; all arrays are numpy; one memory serves one episode.

@@ -180,15 +180,16 @@ def test_turning_before_end_measures_spinning():
 
 def test_seam_crossings_count_a_target_behind_jumping_sides():
     from locsafe_core.envs.outdoor_nav import EpisodeRecord
+    from locsafe_core.envs.search_waypoint import WaypointRecord
     from locsafe_core.experiments.ch4.outdoor_figures import seam_crossings
 
     poses = [np.array([0.0, 0.0, 0.0])] * 6
     # behind at +170, -170, +175, -175 deg: three jumps; then ahead, right and left: none
     behind = [np.array([np.cos(np.deg2rad(b)), np.sin(np.deg2rad(b))]) for b in (170, -170, 175, -175, 10, -10)]
-    record = EpisodeRecord(estimated_path=poses, waypoints=behind)
+    record = WaypointRecord(estimated_path=poses, waypoints=behind)
     assert seam_crossings(record) == 3
     assert seam_crossings(record, steps=1) == 0  # only the last two steps, both ahead
-    with pytest.raises(ValueError, match="goal_input='waypoint'"):
+    with pytest.raises(ValueError, match="recorded with its waypoints"):
         seam_crossings(EpisodeRecord(estimated_path=poses))
 
 

@@ -46,7 +46,8 @@ def test_reevaluation_reproduces_recorded_success_rate(path):
     network = training.load_network(art.state, cfg.hidden)
     n_tasks = art.metrics["eval_tasks"]
     assert art.metrics["test_seed_base"] == tasks.TEST_SEED_BASE
-    live = evaluation.evaluate(evaluation.greedy(network), cfg.env, tasks.test_seeds(n_tasks))
+    live = evaluation.evaluate(evaluation.greedy(network), cfg.env, tasks.test_seeds(n_tasks),
+                               search=getattr(cfg, "search", None))
     assert_matches_recorded(live.outcomes == "success", art.metrics["final_success_rate"], art.provenance,
                             what=f"{path.parent.name}/{path.name}")
 

@@ -11,7 +11,9 @@ per budget:
 - :data:`AGENT_C_SEARCH`, :data:`AGENT_C_ROUTE`, :data:`AGENT_C_STEADY` (ours):
   agent C whose goal input points at the waypoint of its own search memory,
   then also rewarded for closing in on that waypoint, then with the fed
-  bearing held steady across the +-pi seam.
+  bearing held steady across the +-pi seam: agent C's task and training,
+  with :class:`~locsafe_core.envs.search_waypoint.SearchWaypoint` round the
+  task (``TrainConfig.search``).
 
 :func:`train_seeds` trains or loads an agent for every seed of a budget.
 """
@@ -22,9 +24,10 @@ import dataclasses
 
 import numpy as np
 
+from ...envs.search_waypoint import SearchWaypointConfig
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment
-from .tasks import WORLDS_VERSION, env_config
+from .tasks import WORLDS_VERSION
 from .training import TrainConfig, train
 
 #: Paper (and ci, at its own scale) keeps the network best on validation
@@ -64,7 +67,7 @@ AGENT_C = Experiment(
 _SEARCH_CI = dict(episodes=60, eval_every=60)
 AGENT_C_SEARCH = Experiment(
     "ch4.outdoor.agent_c_search",
-    BudgetTable(**{b.value: dataclasses.replace(AGENT_C.configs[b], env=env_config("C", "thesis", goal_input="waypoint"),
+    BudgetTable(**{b.value: dataclasses.replace(AGENT_C.configs[b], search=SearchWaypointConfig(),
                                                 **(_SEARCH_CI if b.value == "ci" else {}))
                    for b in AGENT_C.configs}),
     train, version=WORLDS_VERSION,
@@ -80,7 +83,7 @@ AGENT_C_ROUTE = Experiment(
     "ch4.outdoor.agent_c_route",
     BudgetTable(**{b.value: dataclasses.replace(
         AGENT_C_SEARCH.configs[b],
-        env=env_config("C", "thesis", goal_input="waypoint", progress_to="waypoint", memory_resolution=1.0))
+        search=dataclasses.replace(AGENT_C_SEARCH.configs[b].search, progress_to="waypoint", memory_resolution=1.0))
         for b in AGENT_C_SEARCH.configs}),
     train, version=WORLDS_VERSION,
     description="agent C following its search memory: waypoint input, rewarded for progress towards the waypoint",
@@ -95,7 +98,7 @@ AGENT_C_STEADY = Experiment(
     "ch4.outdoor.agent_c_steady",
     BudgetTable(**{b.value: dataclasses.replace(
         AGENT_C_ROUTE.configs[b],
-        env=dataclasses.replace(AGENT_C_ROUTE.configs[b].env, bearing_hysteresis=ROUTE_BEARING_HYSTERESIS))
+        search=dataclasses.replace(AGENT_C_ROUTE.configs[b].search, bearing_hysteresis=ROUTE_BEARING_HYSTERESIS))
         for b in AGENT_C_ROUTE.configs}),
     train, version=WORLDS_VERSION,
     description="agent C following its route, its bearing input held on one side across the +-pi seam",

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ...envs.outdoor_nav import OutdoorNavConfig, OutdoorNavEnv, relative_goal
+from ...envs.search_waypoint import SearchWaypointConfig
 from ...plotting.curves import plot_mean_band
 from ...plotting.diagrams import Arrow, Box, draw_block_diagram, draw_network
 from ...plotting.outdoor import draw_episode, draw_search_memory, draw_world, episode_grid
@@ -20,6 +21,7 @@ from ...sim.landmarks import range_bearing
 from ...sim.outdoor_world import generate_world, path_length, safe_route, straight_line_blind_fraction
 from ...slam.trilateration import likelihood_modes, range_log_likelihood
 from .evaluation import Evaluation, greedy
+from .tasks import make_env
 from .training import TrainConfig
 
 
@@ -294,10 +296,12 @@ def seam_crossings(record, steps: int = 8) -> int:
     """How often, over an episode's last ``steps`` steps, the bearing from the
     estimated pose to the target fed (the waypoint) jumped across the +-pi
     seam: from behind on one side to behind on the other, which Section
-    4.2.2's bearing reads as hard left then hard right. Needs a waypoint
-    record (``goal_input="waypoint"``)."""
-    if not record.waypoints:
-        raise ValueError("seam_crossings needs an episode recorded with goal_input='waypoint'")
+    4.2.2's bearing reads as hard left then hard right. Needs the record of
+    a :class:`~locsafe_core.envs.search_waypoint.SearchWaypoint`
+    (a :class:`~locsafe_core.envs.search_waypoint.WaypointRecord`)."""
+    if not getattr(record, "waypoints", None):
+        raise ValueError(f"seam_crossings needs an episode recorded with its waypoints (a SearchWaypoint's "
+                         f"WaypointRecord), got a {type(record).__name__} without them")
     pose = np.asarray(record.estimated_path)[-(steps + 1):]
     target = np.asarray(record.waypoints)[-(steps + 1):]
     beta = range_bearing(pose, target[:, :2])[:, 1]
@@ -406,17 +410,17 @@ def detour_ratio(record, world) -> float:
     return path_length(np.asarray(record.true_path)[:, :2]) / max(np.linalg.norm(world.goal - world.start[:2]), 1e-9)
 
 
-def search_memory_figure(network, config: OutdoorNavConfig, seed: int,
+def search_memory_figure(network, config: OutdoorNavConfig, seed: int, *, search: SearchWaypointConfig,
                          moments: Sequence[float] = (0.2, 0.5, 1.0)) -> plt.Figure:
-    """Agent C with a search memory on task ``seed``: the memory at the given
-    fractions of the episode (cell classes, mapped landmarks, its route), the
-    path driven so far (true, blue; estimated, red dashed) and the waypoint."""
+    """Agent C with a search memory (task ``config`` with our ``search``
+    waypoint round it) on task ``seed``: the memory at the given fractions of
+    the episode (cell classes, mapped landmarks, its route), the path driven
+    so far (true, blue; estimated, red dashed) and the waypoint."""
     from ...planning.search_memory import SearchMemory
 
-    if config.goal_input != "waypoint":
-        raise ValueError(f"the task must feed the search waypoint (goal_input='waypoint'), "
-                         f"got goal_input={config.goal_input!r}")
-    env = OutdoorNavEnv(config)
+    if not isinstance(search, SearchWaypointConfig):
+        raise TypeError(f"search must be the agent's SearchWaypointConfig, got {search!r}")
+    env = make_env(config, search)
     obs, _ = env.reset(seed=seed)
     act = greedy(network)
     snapshots = [(env.memory.observed.copy(), env.memory.landmarks.copy(), env.estimated_pose.copy())]

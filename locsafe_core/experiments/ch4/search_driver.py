@@ -22,7 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ...envs.outdoor_nav import search_memory_config
+from ...envs.search_waypoint import search_memory_config
 from ...planning.search_memory import SearchMemory, SearchMemoryConfig
 from .route_oracle import RolloutDriver, _rotation
 
@@ -32,7 +32,7 @@ class SearchDriver(RolloutDriver):
 
     ``memory``: the memory's grid and costs (its ranges are set from each
     task, as the environment sets its own:
-    :func:`~locsafe_core.envs.outdoor_nav.search_memory_config`);
+    :func:`~locsafe_core.envs.search_waypoint.search_memory_config`);
     ``horizon``, ``avoid``: as for :class:`~.route_oracle.RolloutDriver`.
     """
 

@@ -15,6 +15,10 @@ Two protocols score a run:
 2. ``consequences``: only a collision, a believed arrival or the time limit
    end it, so a lost robot drives on and we see where it ends up.
 
+Every agent's task is built by :func:`make_env`: the thesis's env, wrapped
+in :class:`~locsafe_core.envs.search_waypoint.SearchWaypoint` for our agents
+with a search memory.
+
 Every task is an env seed. Test tasks start at :data:`TEST_SEED_BASE` (the
 thesis's 100 are the first), validation tasks, for choosing which network
 to keep, at :data:`VALIDATION_SEED_BASE`; training worlds come from the
@@ -27,7 +31,10 @@ from typing import Sequence
 
 import numpy as np
 
+import gymnasium as gym
+
 from ...envs.outdoor_nav import OutdoorNavConfig, OutdoorNavEnv
+from ...envs.search_waypoint import SearchWaypoint, SearchWaypointConfig
 from ...repro.budgets import BudgetTable
 
 #: Held-out evaluation tasks are env seeds from here on.
@@ -63,6 +70,15 @@ def env_config(agent: str, protocol: str = "thesis", **overrides) -> OutdoorNavC
     else:
         raise ValueError(f"agent must be 'A', 'B' or 'C', got {agent!r}")
     return OutdoorNavConfig(**(base | overrides))
+
+
+def make_env(config: OutdoorNavConfig, search: SearchWaypointConfig | None = None, *,
+             render_mode: str | None = None) -> gym.Env:
+    """The task ``config`` as an environment: the thesis's
+    :class:`~locsafe_core.envs.outdoor_nav.OutdoorNavEnv`, told the waypoint of
+    its search memory instead of the goal when ``search`` is given (ours)."""
+    env = OutdoorNavEnv(config, render_mode=render_mode)
+    return env if search is None else SearchWaypoint(env, search)
 
 
 def training_env_config(agent: str) -> OutdoorNavConfig:

@@ -38,7 +38,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from ...envs.outdoor_nav import OutdoorNavConfig, OutdoorNavEnv
+from ...envs.outdoor_nav import OutdoorNavConfig
+from ...envs.search_waypoint import SearchWaypointConfig
 from ...repro import atomic
 from ...repro.artifacts import Artifact
 from ...repro.experiment import TrainContext
@@ -46,7 +47,7 @@ from ...repro.provenance import HASHED_ONLY_WHEN_SET
 from ...rl.networks import q_layers
 from ...runtime import configure_torch, seed_everything
 from .evaluation import evaluate, greedy
-from .tasks import TEST_SEED_BASE, test_seeds, training_env_config, validation_seeds
+from .tasks import TEST_SEED_BASE, make_env, test_seeds, training_env_config, validation_seeds
 
 
 @dataclass(frozen=True)
@@ -79,10 +80,15 @@ class TrainConfig:
     #: The training task, filled in from ``agent``; part of the config hash, so a
     #: change to the task's defaults invalidates stored agents.
     env: OutdoorNavConfig | None = None
+    #: Our search waypoint round the task (:func:`.tasks.make_env`); ``None``
+    #: trains on the thesis's task.
+    search: SearchWaypointConfig | None = field(default=None, metadata=HASHED_ONLY_WHEN_SET)
 
     def __post_init__(self) -> None:
         if self.env is None:
             object.__setattr__(self, "env", training_env_config(self.agent))
+        if self.search is not None and not isinstance(self.search, SearchWaypointConfig):
+            raise TypeError(f"search must be a SearchWaypointConfig or None, got {self.search!r}")
         from ...rl.dqn import LOSSES
 
         if self.loss not in LOSSES:
@@ -146,7 +152,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
 
     configure_torch()
     seed_everything(cfg.seed)
-    env = OutdoorNavEnv(cfg.env)
+    env = make_env(cfg.env, cfg.search)
     if cfg.reward_scale != 1.0:
         from gymnasium.wrappers import TransformReward
 
@@ -178,13 +184,14 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     def evaluate_now(episodes: int) -> None:
         nonlocal kept_weights
         network = online_network()
-        result = evaluate(greedy(network), cfg.env, seeds)
+        result = evaluate(greedy(network), cfg.env, seeds, search=cfg.search)
         curve["episode"].append(episodes)
         curve["success_rate"].append(result.success_rate)
         curve["lost_rate"].append(result.rate("lost"))
         curve["collision_rate"].append(result.rate("collision"))
         if cfg.validation_tasks:
-            score = evaluate(greedy(network), cfg.env, validation_seeds(cfg.validation_tasks)).success_rate
+            score = evaluate(greedy(network), cfg.env, validation_seeds(cfg.validation_tasks),
+                             search=cfg.search).success_rate
             scores = curve.setdefault("validation_success_rate", [])
             if not scores or score > max(scores):  # ties keep the earlier network
                 buffer = io.BytesIO()
