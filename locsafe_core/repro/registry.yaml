@@ -33,8 +33,10 @@ chapter4:   # chapters/ch4_ugv
   - {id: fig4.10, kind: trajectory, shows: "same kind of agent run on FastSLAM estimates: (a) estimate diverges when no landmark is seen, (b) re-converges to a wrong pose; true vs estimated path"}
   - {id: fig4.11, kind: trajectory, shows: "agent trained with r_lost hugs landmarks; estimated path stays on the true path"}
   - {id: fig4.12, kind: plot, thesis: {success_rate_after_3000_episodes: 0.80, tests_per_evaluation: 100}, shows: "success rate vs training episode"}
+  - {id: ch4.arrival_distance, kind: plot, shows: "not a thesis figure: for agents A, B and C, the distribution (CDF over all test tasks) of the true distance to the goal at a believed arrival, with d_gmin (the strict success rule) and the lenient 2 m radius marked"}
   - {id: ch4.stuck, kind: trajectory, shows: "not a thesis figure: agent C's time-outs on FastSLAM (thesis protocol), goal behind a wall first; the robot turning in place at the wall nearest the goal (the outdoor analogue of the Fig 4.4 local minimum)"}
   - {id: ch4.search_memory, kind: trajectory, shows: "not a thesis figure: agent C following its search memory's route on one test task at three moments; the memory's cell classes (known safe, blind, unknown, blocked), its mapped landmarks, its route and waypoint, the true and estimated paths"}
+  - {id: ch4.extension, kind: table, shows: "not a thesis table: our search-memory extension (the search driver and agent C with a search memory, following its route, with a steady bearing) beside the thesis's agent C, success rates under the strict and the lenient rule on the 300 further test tasks (their headline) and on the 100 test tasks"}
   - {id: fig4.13, kind: diagram, shows: "indoor network: 72 beams + (d_g, beta) -> LSTM -> 3 dense -> 5 Q values"}
   - {id: fig4.14, kind: trajectory, shows: "robot driven from a feature-rich room into a long corridor"}
   - {id: fig4.15, kind: plot, shows: "det C jumps at corridor entry while pose error grows only slowly, along the fig4.14 run"}

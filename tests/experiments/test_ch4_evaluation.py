@@ -31,6 +31,8 @@ def test_success_radius_rescores_believed_arrivals_only():
     assert list(strict.outcomes) == ["success", "false_arrival", "false_arrival", "collision", "timeout"]
     assert list(e.with_success_radius(3.0).outcomes[:3]) == ["success"] * 3
     assert e.outcomes[1] == "success", "rescoring must not change the original"
+    narrow = _made_up(["success", "collision"], [1.5, 0.2])  # no false arrival: a narrow string dtype
+    assert list(narrow.strict().outcomes) == ["false_arrival", "collision"]
     with pytest.raises(ValueError, match="radius"):
         e.with_success_radius(float("nan"))
 

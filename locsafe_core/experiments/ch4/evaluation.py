@@ -21,10 +21,15 @@ import numpy as np
 import torch
 from torch import nn
 
-from ...envs.outdoor_nav import OUTCOMES, EpisodeRecord, OutdoorNavConfig, OutdoorNavEnv
+from ...envs.outdoor_nav import OUTCOMES, EpisodeRecord, OutdoorNavConfig
+from ...envs.search_waypoint import SearchWaypointConfig
 from ...rl.evaluation import RecurrentBatchPolicy, run_episodes
 from .route_oracle import PrivilegedPolicy, RouteFollower
-from .tasks import PROTOCOLS, env_config, test_seeds
+from .tasks import PROTOCOLS, env_config, make_env, test_seeds
+
+
+#: A numpy string dtype that holds every outcome name in full.
+OUTCOME_DTYPE = f"<U{max(map(len, OUTCOMES))}"
 
 
 class Greedy:
@@ -121,7 +126,8 @@ class Evaluation:
             raise ValueError(f"radius must be a positive number, got {radius!r}")
         if self.final_goal_distances is None:
             raise ValueError("this evaluation did not keep the final goal distances")
-        outcomes = self.outcomes.copy()
+        # a dtype wide enough for every outcome: one with no false arrival is narrower
+        outcomes = self.outcomes.astype(OUTCOME_DTYPE)
         outcomes[self.arrived] = np.where(self.final_goal_distances[self.arrived] < radius,
                                           "success", "false_arrival")
         return dataclasses.replace(self, outcomes=outcomes)
@@ -166,10 +172,13 @@ def mean_success_by_layout(evaluations: Sequence[Evaluation]) -> dict[str, tuple
 
 def evaluate(policy: Callable[[np.ndarray], np.ndarray] | RecurrentBatchPolicy | PrivilegedPolicy,
              config: OutdoorNavConfig,
-             seeds: Sequence[int], *, keep_records: bool = False, cache: bool = True) -> Evaluation:
+             seeds: Sequence[int], *, keep_records: bool = False, cache: bool = True,
+             search: SearchWaypointConfig | None = None) -> Evaluation:
     """Run one episode per seed, all in lockstep; the policy sees a batch per
     step (a :class:`~.route_oracle.PrivilegedPolicy` gets the live
-    environments instead of their observations).
+    environments instead of their observations). With ``search``, each task
+    is wrapped in our :class:`~locsafe_core.envs.search_waypoint.SearchWaypoint`
+    (:func:`~.tasks.make_env`).
 
     With ``cache`` (and a policy :func:`policy_key` can name), the result is
     computed once per policy, task config, seeds and :data:`EVALUATED_CODE`
@@ -180,16 +189,19 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray] | RecurrentBatchPolicy |
         raise ValueError("evaluate needs at least one seed")
     key = policy_key(policy) if cache else None
     if key is None:
-        return _run(policy, config, seeds, keep_records)
+        return _run(policy, config, seeds, keep_records, search)
     from ...repro import memo
 
     ident = {"policy": key, "config": dataclasses.asdict(config), "seeds": seeds.tolist(),
              "keep_records": keep_records, "code": memo.source_digest(EVALUATED_CODE)}
-    return memo.cached("ch4.evaluation", ident, lambda: _run(policy, config, seeds, keep_records))
+    if search is not None:  # our search waypoint round the task: another task
+        ident["search"] = dataclasses.asdict(search)
+    return memo.cached("ch4.evaluation", ident, lambda: _run(policy, config, seeds, keep_records, search))
 
 
-def _run(policy, config: OutdoorNavConfig, seeds: np.ndarray, keep_records: bool) -> Evaluation:
-    envs = [OutdoorNavEnv(config) for _ in seeds]
+def _run(policy, config: OutdoorNavConfig, seeds: np.ndarray, keep_records: bool,
+         search: SearchWaypointConfig | None = None) -> Evaluation:
+    envs = [make_env(config, search) for _ in seeds]
     privileged = isinstance(policy, PrivilegedPolicy)
     run = run_episodes(policy.act if privileged else policy, envs, seeds, sees_envs=privileged)
     return Evaluation(seeds, np.array([i["outcome"] for i in run.final_infos], dtype=str),

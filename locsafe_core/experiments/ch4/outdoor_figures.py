@@ -324,7 +324,10 @@ def pick_episodes(evaluation: Evaluation, kind: str, n: int = 3) -> list[Pick]:
     error), ``"false_arrival"`` (believed at the goal, truly not; else largest
     final error), ``"success"`` (successes with the most blind straight line),
     ``"timeout"`` (time-outs, those ending with the goal behind a landmark
-    first, then by how little the robot moved over its last 40 steps).
+    first, then by how little the robot moved over its last 40 steps),
+    ``"reconverged"`` (episodes whose estimate, after a stretch with no
+    landmark in range, stayed wrong while landmarks were seen again:
+    :func:`reconvergence_error`; false arrivals first, then by that error).
     """
     recs, worlds = evaluation.records, evaluation.worlds
     if recs is None:
@@ -346,6 +349,13 @@ def pick_episodes(evaluation: Evaluation, kind: str, n: int = 3) -> list[Pick]:
         order = np.r_[fa[np.argsort(-final[fa])], rest[np.argsort(-final[rest])]]
         return [Pick(int(i), f"{evaluation.outcomes[i].replace('_', ' ')}, final error {final[i]:.1f} m")
                 for i in order[:n]]
+    if kind == "reconverged":
+        held = np.array([reconvergence_error(r) for r in recs])
+        ok = idx[held > 0]
+        fa = evaluation.outcomes[ok] == "false_arrival"
+        order = ok[np.lexsort((-held[ok], ~fa))]
+        return [Pick(int(i), f"{evaluation.outcomes[i].replace('_', ' ')}, error held at "
+                             f"{held[i]:.1f} m with landmarks in view") for i in order[:n]]
     if kind == "timeout":
         out = idx[evaluation.outcomes == "timeout"]
         blocked = np.array([stuck_behind_wall(recs[i], worlds[i]) for i in out], dtype=bool)
@@ -354,6 +364,59 @@ def pick_episodes(evaluation: Evaluation, kind: str, n: int = 3) -> list[Pick]:
         return [Pick(int(out[k]), f"time-out{', goal behind a wall' if blocked[k] else ''}, "
                                   f"moved {moved[k]:.1f} m in 40 steps") for k in order]
     raise ValueError(f"unknown kind {kind!r}")
+
+
+def reconvergence_error(record, min_steps: int = 6, min_landmarks: int = 1) -> float:
+    """How wrong an estimate stayed after it was re-anchored (Fig 4.10b's mechanism).
+
+    Looks at every stretch of at least ``min_steps`` consecutive steps with
+    landmarks in range that follows a step with none: the filter weights its
+    particles again there (Eq 3.31) and, had it recovered the pose, the
+    position error would come back down. Returns the largest, over such
+    stretches, of the *smallest* error within the stretch (m): a filter that
+    converged to a wrong pose keeps it high throughout. 0 when the episode
+    has no such stretch."""
+    err = pose_errors(record)
+    seen = np.asarray(record.landmarks_observed) >= min_landmarks
+    best, start = 0.0, None
+    for t in range(1, len(seen) + 1):
+        if t < len(seen) and seen[t]:
+            if start is None and not seen[t - 1]:
+                start = t
+        else:
+            if start is not None and t - start >= min_steps:
+                best = max(best, float(err[start:t].min()))
+            start = None
+    return best
+
+
+def arrival_distance_figure(distances: dict[str, np.ndarray], goal_radius: float, success_radius: float,
+                            n_tasks: dict[str, int] | None = None) -> plt.Figure:
+    """Empirical CDF of the true distance to the goal at each believed arrival
+    (estimate within d_gmin), one line per agent, with d_gmin (the strict
+    success rule) and the lenient radius marked. ``n_tasks`` (per agent: the
+    tasks run) scales each curve to the share of *all* tasks, so the value at
+    a radius is the success rate under that radius."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    top = max([float(np.max(d)) for d in distances.values() if len(d)] + [success_radius])
+    right = min(top * 1.05 + 0.1, 4 * success_radius)
+    for name, d in distances.items():
+        d = np.sort(np.asarray(d, dtype=float))
+        scale = 1.0 / (n_tasks[name] if n_tasks else max(len(d), 1))
+        x = np.r_[0.0, d, right]
+        y = np.r_[0.0, np.arange(1, len(d) + 1) * scale, len(d) * scale]
+        ax.plot(x, y, drawstyle="steps-post", lw=1.6, label=f"{name} ({len(d)} arrivals)")
+    for r, text in ((goal_radius, r"$d_{g,\min}$ (strict)"), (success_radius, "lenient radius")):
+        ax.axvline(r, color="0.3", ls="--" if r == goal_radius else ":", lw=1)
+        ax.text(r, 1.01, text, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=8)
+    ax.set_xlabel("true distance to the goal at the believed arrival (m)")
+    ax.set_ylabel("share of tasks" if n_tasks else "share of arrivals")
+    ax.set_xlim(0, right)
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False, fontsize=8, loc="lower right")
+    fig.tight_layout()
+    return fig
 
 
 def net_motion(record, steps: int = 40) -> float:
