@@ -291,3 +291,33 @@ def test_mean_success_by_layout_averages_seeds_on_the_same_tasks():
     assert evaluation.mean_success_by_layout([a, b]) == {"clusters": (1, 0.5), "yard": (2, 0.75)}
     with pytest.raises(ValueError, match="same tasks"):
         evaluation.mean_success_by_layout([a, run(["success"] * 3, ("yard", "clusters", "clusters"))])
+
+
+def test_reconvergence_error_is_the_error_kept_once_landmarks_are_back():
+    from types import SimpleNamespace
+
+    from locsafe_core.experiments.ch4 import outdoor_figures
+
+    def record(offsets, seen):
+        return SimpleNamespace(true_path=[np.array([i, 0.0, 0.0]) for i in range(len(seen))],
+                               estimated_path=[np.array([i + o, 0.0, 0.0]) for i, o in enumerate(offsets)],
+                               landmarks_observed=seen)
+
+    seen = [1] * 3 + [0] * 3 + [1] * 10
+    wrong = record([0] * 5 + [3.0] * 11, seen)  # the error jumps while blind and stays
+    recovered = record([0] * 5 + [3.0] * 3 + [0.1] * 8, seen)  # re-anchored to the right pose
+    assert outdoor_figures.reconvergence_error(wrong) == pytest.approx(3.0)
+    assert outdoor_figures.reconvergence_error(recovered) == pytest.approx(0.1)
+    assert outdoor_figures.reconvergence_error(record([0] * 16, [1] * 16)) == 0.0  # never blind
+    short = record([3.0] * 16, [1] * 3 + [0] * 3 + [1] * 4 + [0] * 6)  # back in view too briefly
+    assert outdoor_figures.reconvergence_error(short) == 0.0
+
+
+def test_arrival_distance_figure_draws_one_curve_per_agent():
+    from locsafe_core.experiments.ch4 import outdoor_figures
+
+    fig = outdoor_figures.arrival_distance_figure({"C": np.array([0.5, 1.5]), "B": np.array([])}, 1.0, 2.0,
+                                                  {"C": 4, "B": 4})
+    lines = [line for line in fig.axes[0].get_lines() if line.get_label().endswith("arrivals)")]
+    assert [line.get_label() for line in lines] == ["C (2 arrivals)", "B (0 arrivals)"]
+    assert lines[0].get_ydata()[-1] == pytest.approx(0.5)  # two arrivals on four tasks
