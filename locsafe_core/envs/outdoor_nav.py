@@ -69,7 +69,7 @@ class OutdoorNavConfig:
     n_particles: int = 100
     min_landmarks: int = 1  # fewer observed -> localisation failure
     goal_radius: float = 1.0  # d_gmin, m: believed arrival ends the episode
-    success_radius: float = 2.0  # m: true distance that makes an arrival a success
+    success_radius: float = 2.0  # m: the lenient rule; the strict one is goal_radius (evaluation.Evaluation.strict)
     r_lost: float = -300.0
     r_collision: float = -300.0
     r_goal: float = 600.0
