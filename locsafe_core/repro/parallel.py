@@ -6,7 +6,8 @@ cores. :func:`map_jobs` runs independent jobs (several agents' trainings, the
 evaluations of several seeds) in a pool of worker processes and returns their
 results in job order; each job computes exactly what it would compute in the
 main process, since every job seeds itself from its own arguments and runs
-with the same one torch thread.
+with one torch thread, as the main process does by default (a main process
+given more threads by ``LOCSAFE_TORCH_THREADS`` may sum in another order).
 
 Workers are *spawned*, never forked: a fork of a process whose torch/OpenMP
 thread pool has started (any Jupyter kernel that has trained something) can
@@ -24,7 +25,7 @@ import multiprocessing
 import os
 import pickle
 import sys
-from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, Callable, Sequence, TypeVar
 
 ENV_VAR = "LOCSAFE_WORKERS"
@@ -65,35 +66,44 @@ def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], *, workers: int | None = N
 
     Runs in this process when ``workers`` is 1 or there is at most one job.
     ``fn`` and the jobs must be picklable (``fn`` a module-level function);
-    results come back in job order. If a job raises, the remaining jobs are
-    cancelled and :class:`JobError` naming the job is raised from the job's
-    exception. ``desc`` shows a progress bar of finished jobs (silent when
-    ``LOCSAFE_PROGRESS=0``).
+    results come back in job order. If a job raises, the jobs not started yet
+    are cancelled, the running ones finish, and :class:`JobError` naming the
+    job is raised from the job's exception. An interrupt (``KeyboardInterrupt``,
+    Jupyter's stop button) terminates the workers at once. ``desc`` shows a
+    progress bar of finished jobs (silent when ``LOCSAFE_PROGRESS=0``).
     """
     jobs = list(jobs)
     count = _worker_count(workers)
     if count == 1 or len(jobs) <= 1:
         return _in_process(fn, jobs, desc)
     _check_spawnable(fn)
-    results: list[Any] = [None] * len(jobs)
-    context = multiprocessing.get_context("spawn")
-    with _progress(len(jobs), desc) as bar, ProcessPoolExecutor(
-            max_workers=min(count, len(jobs)), mp_context=context, initializer=_init_worker) as pool:
-        futures: dict[Future, int] = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_EXCEPTION)
-            failed = sorted((futures[f] for f in done if f.exception() is not None))
-            if failed:
-                for future in pending:
-                    future.cancel()
-                index = failed[0]
-                error = next(f for f, i in futures.items() if i == index).exception()
-                raise JobError(index, jobs[index], error) from error
-            for future in done:
-                results[futures[future]] = future.result()
-            bar.update(len(done))
-    return results
+    pool = ProcessPoolExecutor(max_workers=min(count, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_init_worker)
+    try:
+        with _progress(len(jobs), desc) as bar:
+            futures = [pool.submit(fn, job) for job in jobs]
+            index_of = {future: i for i, future in enumerate(futures)}
+            pending = set(futures)
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                failed = sorted(index_of[f] for f in done if f.exception() is not None)
+                if failed:  # the jobs already running finish (their results may be stored); no new one starts
+                    error = futures[failed[0]].exception()
+                    raise JobError(failed[0], jobs[failed[0]], error) from error
+                bar.update(len(done))
+        return [future.result() for future in futures]
+    except KeyboardInterrupt:  # an interrupted notebook cell must not wait for the running jobs
+        _stop_workers(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's own worker processes (it has no public way to)."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        if process.is_alive():
+            process.terminate()
 
 
 def _in_process(fn: Callable[[J], R], jobs: list[J], desc: str | None) -> list[R]:
