@@ -78,3 +78,23 @@ def test_source_digest_covers_the_evaluated_code():
     assert len(digest) == 64 and digest == memo.source_digest(evaluation.EVALUATED_CODE)
     with pytest.raises(FileNotFoundError, match="no_such"):
         memo.source_digest(("no_such_module.py",))
+
+
+def test_evaluate_many_in_workers_equals_one_call_after_another(monkeypatch, tmp_path):
+    monkeypatch.setenv("LOCSAFE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("LOCSAFE_WORKERS", "2")
+    config, seeds = tasks.env_config("C", "thesis", max_steps=12), tasks.test_seeds(3)
+    jobs = [evaluation.job(evaluation.greedy(_network(0)), config, seeds, keep_records=True),
+            evaluation.job(evaluation.greedy(_network(1)), config, seeds),
+            evaluation.job(RouteFollower(), config, seeds)]
+    many = evaluation.evaluate_many(jobs, desc=None)
+    monkeypatch.setenv("LOCSAFE_CACHE_DIR", str(tmp_path / "other"))
+    for j, got in zip(jobs, many):
+        one = evaluation.evaluate(j.policy, j.config, j.seeds, keep_records=j.keep_records)
+        np.testing.assert_array_equal(got.outcomes, one.outcomes)
+        np.testing.assert_array_equal(got.returns, one.returns)
+    assert many[0].records is not None and many[1].records is None
+    monkeypatch.setenv("LOCSAFE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("LOCSAFE_WORKERS", "1")
+    again = evaluation.evaluate_many(jobs, desc=None)  # every one read back from the cache
+    np.testing.assert_array_equal(again[2].returns, many[2].returns)

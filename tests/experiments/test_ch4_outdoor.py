@@ -150,6 +150,7 @@ def test_train_agents_uses_stored_paper_seeds_only(monkeypatch):
     monkeypatch.setattr(agents, "AGENT_A", a)
     monkeypatch.setattr(agents, "AGENT_C", c)
     monkeypatch.setattr(agents, "SEEDS", BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2)))
+    monkeypatch.setenv("LOCSAFE_WORKERS", "1")  # these experiments live in this test only: no worker finds them
     with pytest.warns(UserWarning, match="no committed paper artifact"):
         got = agents.train_agents("paper")
     assert [r.config.seed for r in got["C"]] == [0]

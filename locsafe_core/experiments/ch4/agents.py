@@ -113,18 +113,35 @@ def train_seeds(experiment: Experiment, budget) -> list:
     At ``paper``, the seeds with a committed artifact are loaded; with none,
     it falls back (through ``train_or_load``) to the ``ci`` budget and its
     ``ci`` seeds, so a book build without committed agents stays short and
-    every result says which budget it really ran at.
+    every result says which budget it really ran at. Seeds that must train
+    run side by side (:func:`train_many`).
     """
-    from ...repro import train_or_load
+    return train_many([experiment], budget)[experiment.name]
+
+
+def train_many(experiments, budget) -> dict[str, list]:
+    """:func:`train_seeds` for each of ``experiments``, keyed by experiment name;
+    every training any of them needs runs side by side in worker processes
+    (:func:`~locsafe_core.repro.experiment.train_or_load_many`), with the
+    numbers of one training after another."""
     from ...repro.budgets import Budget, parse_budget
+    from ...repro.experiment import train_or_load_many
 
     budget = parse_budget(budget)
-    seeds = SEEDS[budget]
-    if budget is Budget.PAPER:
-        seeds = [s for s in seeds if experiment.is_stored(budget, seed=s)] or SEEDS[Budget.CI]
-    return [train_or_load(experiment, budget, seed=s) for s in seeds]
+    requests = []
+    for experiment in experiments:
+        seeds = SEEDS[budget]
+        if budget is Budget.PAPER:
+            seeds = [s for s in seeds if experiment.is_stored(budget, seed=s)] or SEEDS[Budget.CI]
+        requests += [(experiment, {"seed": s}) for s in seeds]
+    results = train_or_load_many(requests, budget, desc="training")
+    out: dict[str, list] = {e.name: [] for e in experiments}
+    for (experiment, _), result in zip(requests, results):
+        out[experiment.name].append(result)
+    return out
 
 
 def train_agents(budget) -> dict[str, list]:
-    """Agents A and C for the seeds of ``budget``, trained or loaded (:func:`train_seeds`)."""
-    return {"A": train_seeds(AGENT_A, budget), "C": train_seeds(AGENT_C, budget)}
+    """Agents A and C for the seeds of ``budget``, trained or loaded side by side (:func:`train_many`)."""
+    runs = train_many([AGENT_A, AGENT_C], budget)
+    return {"A": runs[AGENT_A.name], "C": runs[AGENT_C.name]}

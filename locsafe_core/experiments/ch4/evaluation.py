@@ -187,16 +187,66 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray] | RecurrentBatchPolicy |
     seeds = np.asarray(seeds, dtype=int)
     if seeds.size == 0:
         raise ValueError("evaluate needs at least one seed")
-    key = policy_key(policy) if cache else None
-    if key is None:
+    ident = _cache_key(policy, config, seeds, keep_records, search) if cache else None
+    if ident is None:
         return _run(policy, config, seeds, keep_records, search)
     from ...repro import memo
 
+    return memo.cached("ch4.evaluation", ident, lambda: _run(policy, config, seeds, keep_records, search))
+
+
+def _cache_key(policy, config: OutdoorNavConfig, seeds: np.ndarray, keep_records: bool,
+               search: SearchWaypointConfig | None) -> dict | None:
+    """What names one evaluation in the cache; ``None`` for a policy without a name."""
+    from ...repro import memo
+
+    key = policy_key(policy)
+    if key is None:
+        return None
     ident = {"policy": key, "config": dataclasses.asdict(config), "seeds": seeds.tolist(),
              "keep_records": keep_records, "code": memo.source_digest(EVALUATED_CODE)}
     if search is not None:  # our search waypoint round the task: another task
         ident["search"] = dataclasses.asdict(search)
-    return memo.cached("ch4.evaluation", ident, lambda: _run(policy, config, seeds, keep_records, search))
+    return ident
+
+
+@dataclass(frozen=True)
+class EvaluationJob:
+    """The arguments of one :func:`evaluate` call, for :func:`evaluate_many`."""
+
+    policy: object
+    config: OutdoorNavConfig
+    seeds: tuple[int, ...]
+    keep_records: bool = False
+    search: SearchWaypointConfig | None = None
+
+
+def job(policy, config: OutdoorNavConfig, seeds: Sequence[int], *, keep_records: bool = False,
+        search: SearchWaypointConfig | None = None) -> EvaluationJob:
+    """One :func:`evaluate` call's arguments, to run with others by :func:`evaluate_many`."""
+    return EvaluationJob(policy, config, tuple(int(s) for s in seeds), keep_records, search)
+
+
+def _evaluate_job(j: EvaluationJob) -> Evaluation:
+    return evaluate(j.policy, j.config, j.seeds, keep_records=j.keep_records, search=j.search)
+
+
+def evaluate_many(jobs: Sequence[EvaluationJob], *, desc: str | None = "evaluating") -> list[Evaluation]:
+    """``[evaluate(...) for each job]``, the evaluations not in the cache run
+    side by side in worker processes (:func:`~locsafe_core.repro.parallel.map_jobs`);
+    each is the evaluation one call would give, and is cached as one would be."""
+    from ...repro import memo, parallel
+
+    jobs = list(jobs)
+    done: dict[int, Evaluation] = {}
+    for i, j in enumerate(jobs):  # what the cache holds is read here, not in a worker
+        key = _cache_key(j.policy, j.config, np.asarray(j.seeds, dtype=int), j.keep_records, j.search)
+        if key is not None and memo.memo_path("ch4.evaluation", key).is_file():
+            done[i] = _evaluate_job(j)
+    todo = [i for i in range(len(jobs)) if i not in done]
+    for i, result in zip(todo, parallel.map_jobs(_evaluate_job, [jobs[i] for i in todo], desc=desc)):
+        done[i] = result
+    return [done[i] for i in range(len(jobs))]
 
 
 def _run(policy, config: OutdoorNavConfig, seeds: np.ndarray, keep_records: bool,
@@ -233,17 +283,20 @@ def compare_agents(a_networks: Sequence[nn.Module], c_networks: Sequence[nn.Modu
     FastSLAM under both protocols as a yardstick. ``env_overrides`` change the
     task for every setting (e.g. ``success_radius`` for the strict rule)."""
     seeds = test_seeds(n_tasks)
-    out: dict[tuple[str, str, str], list[Evaluation]] = {}
+    jobs: dict[tuple[str, str, str], list[EvaluationJob]] = {}
     for agent, runs_on, protocol in SETTINGS:
         networks = c_networks if agent == "C" else a_networks
         config = env_config(agent, protocol, **env_overrides)
-        out[(agent, runs_on, protocol)] = [
-            evaluate(greedy(net), config, seeds, keep_records=keep_records and i == 0)
-            for i, net in enumerate(networks)]
+        jobs[(agent, runs_on, protocol)] = [job(greedy(net), config, seeds, keep_records=keep_records and i == 0)
+                                            for i, net in enumerate(networks)]
     if oracle:
         for protocol in PROTOCOLS:
-            out[("oracle", "FastSLAM", protocol)] = [
-                evaluate(RouteFollower(), env_config("C", protocol, **env_overrides), seeds)]
+            jobs[("oracle", "FastSLAM", protocol)] = [job(RouteFollower(), env_config("C", protocol, **env_overrides),
+                                                          seeds)]
+    flat = evaluate_many([j for js in jobs.values() for j in js])
+    out: dict[tuple[str, str, str], list[Evaluation]] = {}
+    for setting, js in jobs.items():
+        out[setting], flat = flat[:len(js)], flat[len(js):]
     return out
 
 
