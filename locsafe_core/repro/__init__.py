@@ -2,7 +2,11 @@
 
 - :mod:`.registry`: the thesis's figures and tables (project copy).
 - :mod:`.budgets`: ``smoke`` / ``ci`` / ``paper`` and ``LOCSAFE_BUDGET``.
-- :mod:`.experiment`: named experiments and :func:`train_or_load`.
+- :mod:`.experiment`: named experiments, :func:`train_or_load` and
+  :func:`~.experiment.train_or_load_many` (several trainings side by side).
+- :mod:`.parallel`: independent jobs in spawned worker processes.
+- :mod:`.memo`: cached results of deterministic computations, keyed on their
+  inputs and on the source of the code that computed them.
 - :mod:`.artifacts`: verified, atomically written training artifacts.
 - :mod:`.provenance`: commit, config hash, seed, versions, machine, wall time.
 - :mod:`.figures`: :func:`save_figure` / :func:`save_table` and their records.
@@ -26,12 +30,13 @@ __all__ = [
     "Experiment",
     "TrainedResult",
     "train_or_load",
+    "train_or_load_many",
 ]
 
 
 def __getattr__(name: str):
     # The training half imports torch; keep `import locsafe_core.repro` light.
-    if name in {"Experiment", "TrainedResult", "train_or_load"}:
+    if name in {"Experiment", "TrainedResult", "train_or_load", "train_or_load_many"}:
         from . import experiment
 
         return getattr(experiment, name)
