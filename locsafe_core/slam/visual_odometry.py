@@ -1,11 +1,14 @@
-"""Frame-to-frame RGB-D visual odometry, ORB + PnP/RANSAC, with an explicit failure signal.
+"""Keyframe RGB-D visual odometry, ORB + PnP/RANSAC, with an explicit failure signal.
 
 Thesis Section 5.2.2 (Eq 5.6-5.7), the VO whose failure is ``R_VO`` of Eq 5.15
-and whose trajectory error is Table 5.1's RMSE row. One :meth:`VisualOdometry.step`:
+and whose trajectory error is Table 5.1's RMSE row. Each image is matched
+against a *reference frame* (a keyframe) whose pose is known. One
+:meth:`VisualOdometry.step`:
 
 1. *feature detection*: ORB keypoints and descriptors of the current image;
-2. *feature matching*: Hamming brute force against the reference frame's
-   descriptors, filtered by Lowe's ratio test or a mutual (cross) check;
+2. *feature matching*: Hamming brute force (``cv2.batchDistance``) against the
+   reference frame's descriptors, filtered by Lowe's ratio test or a mutual
+   (cross) check;
 3. *3-D points*: each reference keypoint is back-projected with ``K`` and the
    reference depth, ``X = Z K^{-1} [u, v, 1]^T``, in the reference camera frame
    (the RGB-D camera gives ``Z`` directly, so no triangulation is needed);
@@ -13,29 +16,37 @@ and whose trajectory error is Table 5.1's RMSE row. One :meth:`VisualOdometry.st
    ``(R, t)`` that takes reference-frame points to the current camera frame by
    minimising the reprojection error through the monocular projection
    ``pi_m`` of Eq 5.7. The thesis's robust Huber cost ``rho`` is replaced by
-   RANSAC's hard inlier selection, followed (``VOConfig.refine``) by a
-   Levenberg-Marquardt least-squares refinement on the inliers;
+   RANSAC's hard inlier selection; the final pose is fitted to all inliers
+   (SQPnP by default) and, with ``VOConfig.refine``, polished by
+   Levenberg-Marquardt on Eq 5.6's reprojection error itself;
 5. *pose chaining*: ``world_T_current = world_T_reference @ inv(current_T_reference)``,
-   starting from the known pose given to :meth:`VisualOdometry.reset`.
+   starting from the known pose given to :meth:`VisualOdometry.reset`;
+6. *keyframe*: a tracked frame becomes the new reference when its inliers
+   fall below ``VOConfig.keyframe_inliers`` (the reference is leaving the
+   view). Each PnP solution carries an error of its own (at 240 x 180 about
+   1 cm and 0.3 degrees of tilt: over a plane a small tilt and a small shift
+   look alike), and chaining adds one such error per keyframe, not per frame,
+   so a slow or hovering camera barely drifts. ``keyframe_inliers`` above
+   ``n_features`` gives plain frame-to-frame odometry.
 
-Local bundle adjustment (Eq 5.8) is not done: the odometry is frame to frame.
+Local bundle adjustment (Eq 5.8) is not done.
 
 The failure signal is checked in order of cost, so a frame over a featureless
 patch costs one ORB detection and nothing else: ``"few_features"`` (fewer than
 ``min_features`` keypoints), ``"few_matches"`` (fewer than ``min_matches``
 filtered matches), ``"few_inliers"`` (RANSAC found no pose, or fewer than
 ``min_inliers`` inliers, or an inlier fraction below ``min_inlier_ratio``),
-``"implausible_jump"`` (the frame-to-frame motion exceeds ``max_translation``
-metres or ``max_rotation`` radians per frame).
+``"implausible_jump"`` (the motion since the last tracked frame exceeds
+``max_translation`` metres or ``max_rotation`` radians per frame).
 
 On failure the pose is *not* updated (the last good pose is kept) and the
-reference frame stays the *last good frame*: its pose is known, so a short
-outage (a blurred or glare-struck frame) is bridged with no error once a later
-frame matches it again, and nothing is chained from a frame whose pose is
-unknown. The plausibility limits grow with the frames elapsed since that
-reference (``1 + failures in a row`` times the per-frame limits), since the
-camera may legitimately have moved for several frames. If the view never
-returns to the last good frame, VO stays lost until :meth:`VisualOdometry.reset`.
+reference frame is kept (a failed frame never becomes one): its pose is
+known, so a short outage (a blurred or glare-struck frame) is bridged with no
+error once a later frame matches it again, and nothing is chained from a frame
+whose pose is unknown. The plausibility limits grow with the frames elapsed
+since the last tracked frame (``1 + failures in a row`` times the per-frame
+limits), since the camera may legitimately have moved meanwhile. If the view
+never returns to the reference, VO stays lost until :meth:`VisualOdometry.reset`.
 
 Conventions: ``world_T_camera`` is a 4 x 4 homogeneous transform taking
 camera-frame points to the world, ``x_w = R x_c + t``, the same sense as
@@ -62,6 +73,10 @@ FailureReason = Literal["few_features", "few_matches", "few_inliers", "implausib
 #: The failure reasons a :class:`VOStep` may carry, in the order they are checked.
 FAILURE_REASONS: tuple[str, ...] = ("few_features", "few_matches", "few_inliers", "implausible_jump")
 
+#: The PnP solvers RANSAC may fit to its minimal samples (and then to all inliers).
+PNP_SOLVERS = {"ap3p": cv2.SOLVEPNP_AP3P, "p3p": cv2.SOLVEPNP_P3P, "epnp": cv2.SOLVEPNP_EPNP,
+               "sqpnp": cv2.SOLVEPNP_SQPNP, "iterative": cv2.SOLVEPNP_ITERATIVE}
+
 #: Tolerance on ``R^T R = I`` and ``det R = 1`` for a pose given to :meth:`VisualOdometry.reset`.
 ROTATION_TOLERANCE = 1e-6
 
@@ -75,8 +90,9 @@ class VOConfig:
     levels), ``harris_score`` to rank corners by the Harris response (OpenCV's
     default, slower) instead of the FAST score. The defaults favour speed at
     the policy's 240 x 180 (the benchmark ``locsafe_core.benchmarks.visual_odometry``
-    reports the trade): 3 levels cover the scale change of a gentle climb or
-    descent from one frame to the next.
+    reports the trade): 2 levels cover the scale change of a gentle climb or
+    descent between a keyframe and the frame (a larger change loses inliers,
+    which makes a new keyframe), and were also the more accurate on our frames.
 
     Matching: ``matching="ratio"`` keeps a match whose best Hamming distance is
     below ``ratio`` times the second best (it discards the ambiguous matches
@@ -84,8 +100,15 @@ class VOConfig:
     keeps mutual best matches.
 
     PnP/RANSAC (Eq 5.6): ``ransac_reprojection_px`` inlier threshold,
-    ``ransac_iterations`` and ``ransac_confidence``; ``refine`` runs a
-    Levenberg-Marquardt refinement on the inliers.
+    ``ransac_iterations`` and ``ransac_confidence``; ``pnp_solver`` fits the
+    minimal samples and then all inliers; ``refine`` adds a Levenberg-Marquardt
+    refinement of the reprojection error on the inliers. On homography frames
+    like the tests' (45 pairs up to 6 cm and 5 degrees apart, 1.5 m up, 240 x
+    180) LM left the mean position error at 0.84 cm and cost about 0.4 ms more,
+    so it is off by default.
+
+    Keyframes: a tracked frame with fewer than ``keyframe_inliers`` inliers
+    becomes the reference the next frames are matched against.
 
     Failure thresholds (the ``R_VO`` signal of Eq 5.15): ``min_features``,
     ``min_matches``, ``min_inliers``, ``min_inlier_ratio`` (inliers over
@@ -94,7 +117,7 @@ class VOConfig:
     """
 
     n_features: int = 200
-    n_levels: int = 3
+    n_levels: int = 2
     scale_factor: float = 1.2
     fast_threshold: int = 20
     harris_score: bool = False
@@ -103,7 +126,9 @@ class VOConfig:
     ransac_reprojection_px: float = 2.0
     ransac_iterations: int = 100
     ransac_confidence: float = 0.99
-    refine: bool = True
+    pnp_solver: Literal["ap3p", "p3p", "epnp", "sqpnp", "iterative"] = "sqpnp"
+    refine: bool = False
+    keyframe_inliers: int = 80
     min_features: int = 30
     min_matches: int = 20
     min_inliers: int = 15
@@ -133,6 +158,7 @@ class VOConfig:
         positive_int("min_matches", 0)
         # PnP needs four correspondences at least; fewer inliers can never be a pose.
         positive_int("min_inliers", 4)
+        positive_int("keyframe_inliers")
         number("scale_factor", 1.0, 4.0)
         number("ratio", 0.0, 1.0)
         number("ransac_reprojection_px", 0.0, math.inf, open_high=True)
@@ -140,6 +166,8 @@ class VOConfig:
         number("min_inlier_ratio", 0.0, 1.0, open_low=False)
         number("max_translation", 0.0, math.inf, open_high=True)
         number("max_rotation", 0.0, math.pi)
+        if self.pnp_solver not in PNP_SOLVERS:
+            raise ValueError(f"VOConfig.pnp_solver must be one of {sorted(PNP_SOLVERS)}, got {self.pnp_solver!r}")
         if self.matching not in ("ratio", "cross_check"):
             raise ValueError(f"VOConfig.matching must be 'ratio' or 'cross_check', got {self.matching!r}")
         if not isinstance(self.harris_score, bool) or not isinstance(self.refine, bool):
@@ -161,9 +189,10 @@ class VOStep:
     frame; ``n_matches``: filtered matches with the reference frame (0 for the
     first frame after a reset, or when matching was not reached);
     ``n_inliers``: RANSAC inliers; ``failures_in_row``: failed frames since the
-    last good one (0 when ``ok``); ``relative``: ``reference_T_camera``, the
-    estimated motion since the reference frame (``None`` when not estimated;
-    on ``"implausible_jump"`` it is the refused motion).
+    last tracked one (0 when ``ok``); ``motion``: ``last_T_camera``, the
+    estimated motion since the last tracked pose, the one the plausibility
+    test judges (``None`` when not estimated; on ``"implausible_jump"`` it is
+    the refused motion); ``new_keyframe``: this frame became the reference.
     """
 
     world_T_camera: np.ndarray
@@ -173,7 +202,8 @@ class VOStep:
     n_matches: int
     n_inliers: int
     failures_in_row: int
-    relative: np.ndarray | None = None
+    motion: np.ndarray | None = None
+    new_keyframe: bool = False
 
     @property
     def vo_failed(self) -> bool:
@@ -264,7 +294,6 @@ class VisualOdometry:
         self._orb = cv2.ORB_create(nfeatures=c.n_features, scaleFactor=c.scale_factor, nlevels=c.n_levels,
                                    fastThreshold=c.fast_threshold,
                                    scoreType=cv2.ORB_HARRIS_SCORE if c.harris_score else cv2.ORB_FAST_SCORE)
-        self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=c.matching == "cross_check")
         # Back-projection rays K^{-1} [u, v, 1] for the intrinsics (x, y components; z = 1).
         self._inv_fx, self._inv_fy = 1.0 / intrinsics.fx, 1.0 / intrinsics.fy
         self._pose: np.ndarray | None = None
@@ -305,7 +334,7 @@ class VisualOdometry:
             if not self._set_reference(self._pose, pixels, descriptors, depth):
                 return self._fail("few_features", n_features)
             self._failures_in_row = 0
-            return self._result(True, None, n_features, 0, 0, None)
+            return self._result(True, None, n_features, 0, 0, None, new_keyframe=True)
 
         ref_index, cur_index = self._match(reference.descriptors, descriptors)
         n_matches = len(ref_index)
@@ -316,18 +345,18 @@ class VisualOdometry:
         if motion is None or n_inliers < c.min_inliers or n_inliers < c.min_inlier_ratio * n_matches:
             return self._fail("few_inliers", n_features, n_matches, n_inliers)
 
-        relative = invert_pose(motion)  # reference_T_camera
+        pose = reference.world_T_camera @ invert_pose(motion)
+        since_last = invert_pose(self._pose) @ pose
         frames = 1 + self._failures_in_row
-        if (np.linalg.norm(relative[:3, 3]) > c.max_translation * frames
-                or rotation_angle(relative[:3, :3]) > min(math.pi, c.max_rotation * frames)):
-            return self._fail("implausible_jump", n_features, n_matches, n_inliers, relative)
+        if (np.linalg.norm(since_last[:3, 3]) > c.max_translation * frames
+                or rotation_angle(since_last[:3, :3]) > min(math.pi, c.max_rotation * frames)):
+            return self._fail("implausible_jump", n_features, n_matches, n_inliers, since_last)
 
-        pose = reference.world_T_camera @ relative
         self._pose = pose
         self._failures_in_row = 0
-        # A tracked frame with too few keypoints that have depth leaves the old reference in place.
-        self._set_reference(pose, pixels, descriptors, depth)
-        return self._result(True, None, n_features, n_matches, n_inliers, relative)
+        # A frame with too few keypoints that have depth leaves the old reference in place.
+        new_keyframe = n_inliers < c.keyframe_inliers and self._set_reference(pose, pixels, descriptors, depth)
+        return self._result(True, None, n_features, n_matches, n_inliers, since_last, new_keyframe=new_keyframe)
 
     # -- pieces of a step ------------------------------------------------------------------
 
@@ -376,23 +405,23 @@ class VisualOdometry:
     def _match(self, reference: np.ndarray, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Indices ``(reference_index, current_index)`` of the filtered matches."""
         if self.config.matching == "cross_check":
-            pairs = [(m.queryIdx, m.trainIdx) for m in self._matcher.match(reference, current)]
-            if not pairs:
-                return np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
-            index = np.asarray(pairs, dtype=np.intp)
-            return index[:, 0], index[:, 1]
-        ratio = self.config.ratio
-        triples = [(m[0].queryIdx, m[0].trainIdx, m[0].distance)
-                   for m in self._matcher.knnMatch(reference, current, k=2)
-                   if len(m) == 2 and m[0].distance < ratio * m[1].distance]
-        if not triples:
+            # Mutual nearest neighbours; the others come back as -1.
+            _, nearest = cv2.batchDistance(reference, current, cv2.CV_32S, normType=cv2.NORM_HAMMING, K=1,
+                                           crosscheck=True)
+            keep = np.flatnonzero(nearest[:, 0] >= 0)
+            return keep.astype(np.intp), nearest[keep, 0].astype(np.intp)
+        if len(current) < 2:
             return np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
-        found = np.asarray(triples)
+        # The two nearest current descriptors of every reference descriptor, as arrays.
+        distance, nearest = cv2.batchDistance(reference, current, cv2.CV_32S, normType=cv2.NORM_HAMMING, K=2)
+        keep = np.flatnonzero(distance[:, 0] < self.config.ratio * distance[:, 1])
+        if len(keep) == 0:
+            return keep, keep
         # The ratio test alone lets several reference points claim one current keypoint: keep the closest.
-        found = found[np.argsort(found[:, 2], kind="stable")]
-        _, best = np.unique(found[:, 1], return_index=True)
-        index = found[np.sort(best), :2].astype(np.intp)
-        return index[:, 0], index[:, 1]
+        keep = keep[np.argsort(distance[keep, 0], kind="stable")]
+        _, first = np.unique(nearest[keep, 0], return_index=True)
+        keep = np.sort(keep[first])
+        return keep.astype(np.intp), nearest[keep, 0].astype(np.intp)
 
     def _solve_pnp(self, points: np.ndarray, pixels: np.ndarray) -> tuple[np.ndarray | None, int]:
         """``current_T_reference`` from Eq 5.6 by RANSAC (and LM refinement), and the inlier count."""
@@ -400,7 +429,7 @@ class VisualOdometry:
         found, rvec, tvec, inliers = cv2.solvePnPRansac(
             points, pixels, self.camera_matrix, None, iterationsCount=c.ransac_iterations,
             reprojectionError=c.ransac_reprojection_px, confidence=c.ransac_confidence,
-            flags=cv2.SOLVEPNP_EPNP)
+            flags=PNP_SOLVERS[c.pnp_solver])
         if not found or inliers is None or not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
             return None, 0 if inliers is None else len(inliers)
         inliers = inliers.ravel()
@@ -411,16 +440,16 @@ class VisualOdometry:
         return pose_matrix(rotation, tvec), len(inliers)
 
     def _fail(self, reason: FailureReason, n_features: int, n_matches: int = 0, n_inliers: int = 0,
-              relative: np.ndarray | None = None) -> VOStep:
+              motion: np.ndarray | None = None) -> VOStep:
         self._failures_in_row += 1
-        return self._result(False, reason, n_features, n_matches, n_inliers, relative)
+        return self._result(False, reason, n_features, n_matches, n_inliers, motion)
 
     def _result(self, ok: bool, reason: FailureReason | None, n_features: int, n_matches: int,
-                n_inliers: int, relative: np.ndarray | None) -> VOStep:
+                n_inliers: int, motion: np.ndarray | None, *, new_keyframe: bool = False) -> VOStep:
         assert self._pose is not None
         return VOStep(world_T_camera=self._pose.copy(), ok=ok, reason=reason, n_features=int(n_features),
                       n_matches=int(n_matches), n_inliers=int(n_inliers),
-                      failures_in_row=self._failures_in_row, relative=relative)
+                      failures_in_row=self._failures_in_row, motion=motion, new_keyframe=new_keyframe)
 
 
 def trajectory_rmse(estimated_positions: np.ndarray, true_positions: np.ndarray, *,

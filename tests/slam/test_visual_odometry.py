@@ -179,7 +179,7 @@ def test_huge_jump_is_refused_as_implausible(texture):
     vo.step(*render(texture, start))
     step = vo.step(*render(texture, far))
     assert not step.ok and step.reason == "implausible_jump", step
-    assert step.relative is not None and np.linalg.norm(step.relative[:3, 3]) > vo.config.max_translation
+    assert step.motion is not None and np.linalg.norm(step.motion[:3, 3]) > vo.config.max_translation
     np.testing.assert_array_equal(step.world_T_camera, start)
     # Two frames after the last good one, twice the per-frame limit applies: the same view is now accepted.
     step = vo.step(*render(texture, far))
@@ -194,7 +194,44 @@ def test_rotation_limit_refuses_a_fast_yaw(texture):
     vo.step(*render(texture, start))
     step = vo.step(*render(texture, turned))
     assert step.reason == "implausible_jump"
-    assert rotation_angle(step.relative[:3, :3]) == pytest.approx(math.radians(8.0), abs=math.radians(0.5))
+    assert rotation_angle(step.motion[:3, :3]) == pytest.approx(math.radians(8.0), abs=math.radians(0.5))
+
+
+def test_keyframe_is_kept_while_it_has_inliers_and_replaced_when_it_leaves_the_view(texture):
+    start = camera_pose(0.0, 0.0)
+    vo = VisualOdometry(CAMERA, VOConfig(max_translation=1.0))
+    vo.reset(start)
+    assert vo.step(*render(texture, start)).new_keyframe
+    near = vo.step(*render(texture, camera_pose(0.03, 0.0)))
+    assert near.ok and near.n_inliers >= vo.config.keyframe_inliers and not near.new_keyframe
+    # 0.8 m from the keyframe, half of the 1.56 m wide view has left it.
+    far = vo.step(*render(texture, camera_pose(0.8, 0.0)))
+    assert far.ok and far.n_inliers < vo.config.keyframe_inliers and far.new_keyframe
+    np.testing.assert_allclose(far.motion, invert_pose(near.world_T_camera) @ far.world_T_camera, atol=1e-12)
+
+
+def test_keyframe_stops_a_hovering_camera_drifting(texture):
+    """Image noise on a hovering camera: frame-to-frame chaining (keyframe_inliers above
+    n_features) walks away; matching the one keyframe keeps the error bounded."""
+    start = camera_pose(0.0, 0.0)
+    image, depth = render(texture, start)
+    final = {}
+    for keyframe_inliers in (80, 10**6):
+        rng = np.random.default_rng(0)
+        vo = VisualOdometry(CAMERA, VOConfig(keyframe_inliers=keyframe_inliers))
+        vo.reset(start)
+        vo.step(image, depth)
+        errors = []
+        for _ in range(30):
+            noisy = np.clip(image + rng.normal(0.0, 4.0, image.shape), 0, 255).astype(np.uint8)
+            step = vo.step(noisy, depth)
+            assert step.ok
+            assert step.new_keyframe == (keyframe_inliers > vo.config.n_features)
+            errors.append(float(np.linalg.norm(step.position - start[:3, 3])))
+        final[keyframe_inliers] = errors[-1]
+        if keyframe_inliers == 80:
+            assert max(errors) < 0.02
+    assert final[80] < final[10**6]
 
 
 @pytest.mark.parametrize("matching", ["ratio", "cross_check"])
@@ -284,7 +321,7 @@ def test_bad_poses_raise_clear_errors():
                                           ("ransac_reprojection_px", 0.0), ("ransac_iterations", 0),
                                           ("min_inliers", 3), ("min_inlier_ratio", -0.1),
                                           ("max_translation", math.nan), ("max_rotation", 4.0),
-                                          ("min_features", True)])
+                                          ("min_features", True), ("keyframe_inliers", 0)])
 def test_config_names_the_bad_value(field, value):
     with pytest.raises(ValueError, match=f"VOConfig.{field}"):
         VOConfig(**{field: value})
