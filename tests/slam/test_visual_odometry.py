@@ -245,6 +245,20 @@ def test_both_matchers_track(texture, matching):
     assert np.linalg.norm(step.position - end[:3, 3]) < 0.03
 
 
+def test_pixels_without_depth_are_left_out(texture):
+    """Off the map or beyond range the renderer reports no depth: those keypoints get no 3-D point."""
+    start, end = camera_pose(0.0, 0.0), camera_pose(0.04, 0.02, yaw=0.03)
+    image, depth = render(texture, start)
+    depth[:, : CAMERA.width // 2] = np.nan
+    depth[0, -1] = -1.0
+    vo = VisualOdometry(CAMERA)
+    vo.reset(start)
+    vo.step(image, depth)
+    step = vo.step(*render(texture, end))
+    assert step.ok and step.n_matches < 0.7 * step.n_features
+    assert np.linalg.norm(step.position - end[:3, 3]) < 0.03
+
+
 def test_failure_reasons_are_the_named_ones():
     assert FAILURE_REASONS == ("few_features", "few_matches", "few_inliers", "implausible_jump")
 
