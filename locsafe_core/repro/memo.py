@@ -43,21 +43,71 @@ def cached(name: str, config: Any, compute: Callable[[], T], *, version: int = 1
 
 
 @functools.lru_cache(maxsize=None)
-def source_digest(paths: tuple[str, ...]) -> str:
-    """SHA-256 of the library's source files under ``paths`` (relative to the
-    ``locsafe_core`` package: a folder counts every ``.py`` file below it), so
-    a cache key can name the code that computed a value. Read once per process."""
+def source_digest(modules: tuple[str, ...]) -> str:
+    """SHA-256 of the source of ``modules`` (dotted names under
+    ``locsafe_core``, e.g. ``"experiments.ch4.evaluation"``) and of every
+    library module they import, directly or not (:func:`imported_sources`),
+    so a cache key can name the code that computed a value and nothing else.
+    Read once per process."""
     root = _package_root()
     h = hashlib.sha256()
-    for rel in paths:
-        target = root / rel
-        if not target.exists():
-            raise FileNotFoundError(f"source_digest: no {rel!r} under {root}")
-        files = sorted(target.rglob("*.py")) if target.is_dir() else [target]
-        for f in files:
-            h.update(str(f.relative_to(root)).encode())
-            h.update(f.read_bytes())
+    for path in imported_sources(modules):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
     return h.hexdigest()
+
+
+def imported_sources(modules: tuple[str, ...]) -> list:
+    """The source files of ``modules`` and of every ``locsafe_core`` module
+    they import, followed through ``import`` and ``from ... import``
+    statements anywhere in a file (also inside functions), sorted."""
+    import ast
+
+    root = _package_root()
+    seen: dict[str, object] = {}
+    todo = list(modules)
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        path = _module_file(root, name)
+        if path is None:
+            if name in modules:
+                raise FileNotFoundError(f"source_digest: no module {name!r} under {root}")
+            continue
+        seen[name] = path
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                todo += [a.name.removeprefix("locsafe_core.") for a in node.names
+                         if a.name.startswith("locsafe_core.")]
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".") if package else []
+                    base = base[:len(base) - (node.level - 1)] if node.level > 1 else base
+                    target = ".".join([*base, *([node.module] if node.module else [])])
+                elif node.module and node.module.startswith("locsafe_core"):
+                    target = node.module.removeprefix("locsafe_core").lstrip(".")
+                else:
+                    continue
+                if node.module:  # ``from .a import b``: module a (b may be a name in it or a submodule)
+                    todo.append(target)
+                # ``from . import b``: submodule b only; a package's __init__ that merely
+                # gathers its modules computes nothing a cached value depends on
+                todo += [f"{target}.{a.name}" if target else a.name for a in node.names]
+    return sorted(set(seen.values()))
+
+
+def _module_file(root, name: str):
+    """The file of module ``name`` under the package root, or ``None``."""
+    if not name:
+        return root / "__init__.py"
+    base = root.joinpath(*name.split("."))
+    if base.with_suffix(".py").is_file():
+        return base.with_suffix(".py")
+    if (base / "__init__.py").is_file():
+        return base / "__init__.py"
+    return None
 
 
 def _package_root():

@@ -76,8 +76,14 @@ def test_policy_key_names_networks_by_weights_and_drivers_by_settings():
 def test_source_digest_covers_the_evaluated_code():
     digest = memo.source_digest(evaluation.EVALUATED_CODE)
     assert len(digest) == 64 and digest == memo.source_digest(evaluation.EVALUATED_CODE)
+    files = {str(f.relative_to(memo._package_root())) for f in memo.imported_sources(evaluation.EVALUATED_CODE)}
+    for needed in ("envs/outdoor_nav.py", "envs/search_waypoint.py", "slam/fastslam.py", "sim/unicycle.py",
+                   "sim/outdoor_world.py", "planning/search_memory.py", "rl/evaluation.py"):
+        assert needed in files, f"{needed} is evaluated code"
+    for unrelated in ("sim/quadrotor.py", "control/cascaded_pid.py", "experiments/ch4/outdoor_figures.py"):
+        assert unrelated not in files, f"{unrelated} does not run in an evaluation"
     with pytest.raises(FileNotFoundError, match="no_such"):
-        memo.source_digest(("no_such_module.py",))
+        memo.source_digest(("no_such_module",))
 
 
 def test_evaluate_many_in_workers_equals_one_call_after_another(monkeypatch, tmp_path):

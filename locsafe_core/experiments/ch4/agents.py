@@ -36,25 +36,32 @@ from .training import TrainConfig, train
 #: gradient steps per control period (ours) and Eq 4.4's squared loss (the
 #: Huber row of Chapter 4a's appendix page gives the runs).
 _BASE = dict(eval_tasks=100, validation_tasks=100, gradient_steps=2, loss="mse")
+#: Agent C's three budgets; agent A's are the same but for the agent (and, at
+#: ci, its episodes).
+_C_CONFIGS = BudgetTable(
+    smoke=TrainConfig("C", episodes=4, eval_every=2, eval_tasks=3, learning_starts=50,
+                      replay_buffer=5_000, checkpoint_every=2),
+    # ci: one gradient step per control period keeps the Chapter 4a pages inside
+    # their 4-minute ci budget
+    ci=TrainConfig("C", episodes=250, eval_every=125, eval_tasks=20, epsilon_decay=0.99,
+                   replay_buffer=100_000, batch_size=64, validation_tasks=20, gradient_steps=1,
+                   loss="mse"),
+    paper=TrainConfig("C", episodes=3000, eval_every=250, **_BASE),
+)
+#: At ci agent A trains for 100 episodes: with the true pose nothing ends its
+#: episodes early, so each is several times as long as one of C's, and 100 of
+#: them take about as long as C's 250.
+_A_CI = dict(episodes=100, eval_every=50)
 AGENT_A = Experiment(
     "ch4.outdoor.agent_a",
-    BudgetTable(
-        smoke=TrainConfig("A", episodes=4, eval_every=2, eval_tasks=3, learning_starts=50,
-                          replay_buffer=5_000, checkpoint_every=2),
-        # ci: one gradient step per control period keeps the Chapter 4a pages inside
-        # their 4-minute ci budget
-        ci=TrainConfig("A", episodes=250, eval_every=125, eval_tasks=20, epsilon_decay=0.99,
-                       replay_buffer=100_000, batch_size=64, validation_tasks=20, gradient_steps=1,
-                       loss="mse"),
-        paper=TrainConfig("A", episodes=3000, eval_every=250, **_BASE),
-    ),
+    BudgetTable(**{b.value: dataclasses.replace(_C_CONFIGS[b], agent="A", env=None,
+                                                **(_A_CI if b.value == "ci" else {}))
+                   for b in _C_CONFIGS}),
     train, version=WORLDS_VERSION, description="agent A: DQN trained with the ground-truth pose, no r_lost",
 )
 AGENT_C = Experiment(
-    "ch4.outdoor.agent_c",
-    BudgetTable(**{b.value: dataclasses.replace(AGENT_A.configs[b], agent="C", env=None)
-                   for b in AGENT_A.configs}),
-    train, version=WORLDS_VERSION, description="agent C: DQN trained on FastSLAM estimates with r_lost",
+    "ch4.outdoor.agent_c", _C_CONFIGS, train, version=WORLDS_VERSION,
+    description="agent C: DQN trained on FastSLAM estimates with r_lost",
 )
 #: Agent C with a search memory (ours): the same DQN, network and rewards, but
 #: the goal input points at the waypoint of the robot's own search memory

@@ -79,12 +79,12 @@ def policy_key(policy) -> dict | None:
     return None
 
 
-#: The code an evaluation runs through: the task, its simulation, FastSLAM,
-#: the search memory, the episode loop, the drivers and this module. A change
-#: to any of these files gives every cached evaluation a new key.
-EVALUATED_CODE = ("envs", "sim", "slam", "planning", "rl",
-                  "experiments/ch4/evaluation.py", "experiments/ch4/route_oracle.py",
-                  "experiments/ch4/search_driver.py", "experiments/ch4/tasks.py")
+#: The code an evaluation runs through: this module, the drivers and the
+#: tasks, and every library module they import (the env, its simulation,
+#: FastSLAM, the search memory, the episode loop). A change to any of them
+#: gives every cached evaluation a new key (:func:`~locsafe_core.repro.memo.source_digest`).
+EVALUATED_CODE = ("experiments.ch4.evaluation", "experiments.ch4.route_oracle",
+                  "experiments.ch4.search_driver", "experiments.ch4.tasks", "rl.recurrent_dqn")
 
 
 @dataclass

@@ -170,7 +170,7 @@ def teacher_paths(env_config: OutdoorNavConfig, seeds: Sequence[int]) -> list[tu
 
     seeds = [int(s) for s in seeds]
     key = {"config": dataclasses.asdict(env_config), "seeds": seeds,
-           "code": memo.source_digest((*EVALUATED_CODE, "experiments/ch4/imitation.py"))}
+           "code": memo.source_digest((*EVALUATED_CODE, "experiments.ch4.imitation"))}
     return memo.cached("ch4.teacher_paths", key, lambda: drive(env_config, seeds))
 
 
