@@ -28,7 +28,7 @@ Motion blur: during the exposure the image moves by the optical flow of the
 camera's velocity and angular velocity (the image Jacobian of a static point,
 evaluated on a 3 x 3 grid of pixels); the blur is a straight kernel along the
 flow's principal direction, its length the RMS flow times the exposure
-(:meth:`DownwardCamera.blur`). Violent motion, a fast yaw or a fast tilt,
+(:meth:`DownwardCamera.blur`, :func:`apply_motion_blur`). Violent motion, a fast yaw or a fast tilt,
 therefore smears the image as on a real camera.
 
 On the drone the camera is fixed to the body looking down (:data:`DOWNWARD_MOUNT`):
@@ -51,7 +51,7 @@ from . import quaternion as quat
 from .terrain import CANOPY_DETAIL_AMPLITUDE, DETAIL_AMPLITUDE, NONE, Terrain, TerrainMap, semantic_gray
 
 __all__ = ["CameraIntrinsics", "D435_LIKE", "POLICY_SIZE", "DOWNWARD_MOUNT", "CameraPose", "camera_pose",
-           "Frame", "DownwardCamera", "policy_image", "motion_blur_kernel"]
+           "Frame", "DownwardCamera", "policy_image", "motion_blur_kernel", "apply_motion_blur", "MAX_KERNEL_PX"]
 
 # The policy's image size, (width, height) (Section 5.3.2: semantic images downsampled to 240 x 180).
 POLICY_SIZE: tuple[int, int] = (240, 180)
@@ -222,6 +222,30 @@ def motion_blur_kernel(length: float, direction: Sequence[float]) -> np.ndarray:
         np.add.at(kernel, (y0 + oy, x0 + ox), w)
     kernel = kernel[:2 * k + 1, :2 * k + 1]
     return (kernel / kernel.sum()).astype(np.float32)
+
+
+# Longest blur kernel (pixels) convolved at full size; longer blurs are applied to a
+# downscaled image (see :func:`apply_motion_blur`).
+MAX_KERNEL_PX = 7.0
+
+
+def apply_motion_blur(rgb: np.ndarray, length: float, direction: Sequence[float]) -> np.ndarray:
+    """``rgb`` convolved with :func:`motion_blur_kernel` ``(length, direction)``; unchanged below half a pixel.
+
+    A kernel longer than :data:`MAX_KERNEL_PX` is applied to the image
+    downscaled by ``f = length / MAX_KERNEL_PX`` (area averaging) and the
+    result upscaled back (bilinear): the same streak, plus an isotropic blur
+    of about ``f`` pixels that a streak ``length`` pixels long hides, at a
+    cost that does not grow with the length (``filter2D`` does)."""
+    if length < 0.5:
+        return rgb
+    if length <= MAX_KERNEL_PX:
+        return cv2.filter2D(rgb, -1, motion_blur_kernel(length, direction), borderType=cv2.BORDER_REPLICATE)
+    h, w = rgb.shape[:2]
+    f = length / MAX_KERNEL_PX
+    small = cv2.resize(rgb, (max(1, round(w / f)), max(1, round(h / f))), interpolation=cv2.INTER_AREA)
+    small = cv2.filter2D(small, -1, motion_blur_kernel(MAX_KERNEL_PX, direction), borderType=cv2.BORDER_REPLICATE)
+    return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
 def policy_image(labels: np.ndarray, size: tuple[int, int] = POLICY_SIZE,
@@ -478,5 +502,5 @@ class DownwardCamera:
             labels[unseen] = NONE
         length, direction = self.blur(pose) if blur else (0.0, None)
         if length >= 0.5:
-            rgb = cv2.filter2D(rgb, -1, motion_blur_kernel(length, direction), borderType=cv2.BORDER_REPLICATE)
+            rgb = apply_motion_blur(rgb, length, direction)
         return Frame(rgb, labels, depth, k, pose, float(t), length)

@@ -342,7 +342,8 @@ class TerrainMap:
                              [np.sin(1.1 * w + p[4]) + 0.6 * np.cos(2.9 * w + p[5]), np.cos(w + p[1]) + 0.6 * np.sin(3.3 * w + p[0])]])
 
     def rgb(self, t: float = 0.0) -> np.ndarray:
-        """The whole map's texture at time ``t``, ``(rows t, cols t, 3)`` uint8 (for figures)."""
+        """The whole map's texture at time ``t``, ``(rows t, cols t, 3)`` uint8 (for figures; the
+        camera adds the finer detail texture, :meth:`detail`, on top)."""
         return self.texture_window(t)
 
     def _world_xy(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -413,40 +414,38 @@ def _detail_pyramid() -> tuple[np.ndarray, ...]:
         level.setflags(write=False)
     return tuple(levels)
 def _static_texture(labels: np.ndarray, texels_per_cell: int, rng: np.random.Generator) -> np.ndarray:
-    """The static RGB texture of a label grid: per-class base colour modulated by
-    three octaves of noise (:data:`_OCTAVES`), tiles on roofs (one colour per
-    house), uniform white. Per-class numbers are looked up once per *cell* and
-    spread to the texels by a nearest-neighbour resize; the rest is elementwise."""
+    """The static RGB texture of a label grid: per-class base colour times a brightness
+    ``1 + a_fine n_fine + a_medium n_medium + a_coarse n_coarse`` (three octaves of
+    noise with the class's amplitudes :data:`_OCTAVES`), tiles on roofs (one
+    colour per house, darker seams), uniform white. Per-class numbers are looked
+    up once per *cell* and spread to the texels by a nearest-neighbour resize;
+    the per-texel arithmetic is OpenCV's (vectorised, on both cores)."""
     t = texels_per_cell
     rows, cols = labels.shape
     shape = (rows * t, cols * t)
+    size = (shape[1], shape[0])
     base = _BASE[labels]                                                    # (rows, cols, 3) per cell
     roof_cells = labels == Terrain.ROOF
     if roof_cells.any():
         n, houses = cv2.connectedComponents(roof_cells.astype(np.uint8), connectivity=4)
         base[roof_cells] = _ROOF_COLOURS[rng.integers(0, len(_ROOF_COLOURS), n)][houses[roof_cells]]
-    amp = _OCTAVES[labels]
-    # roof tiles: seams darken the texture; the seam weight rides in a fourth amplitude channel
-    amp = np.concatenate([amp, roof_cells[..., None].astype(np.float32)], axis=2)
-
-    def spread(a: np.ndarray) -> np.ndarray:
-        return cv2.resize(a, (shape[1], shape[0]), interpolation=cv2.INTER_NEAREST)
-
-    base, amp = spread(base), spread(amp)
-    fine = rng.random(shape, dtype=np.float32)
-    fine = fine * np.float32(2.0) - np.float32(1.0)
-    brightness = amp[..., 0] * fine
-    brightness += amp[..., 1] * _smooth_noise(rng, shape, 4.0)
-    brightness += amp[..., 2] * _smooth_noise(rng, shape, 30.0)
+    near = cv2.INTER_NEAREST
+    fine = np.frombuffer(rng.bytes(shape[0] * shape[1]), dtype=np.uint8).reshape(shape)
+    fine = fine.astype(np.float32) * np.float32(2.0 / 255.0) - np.float32(1.0)   # uniform in [-1, 1]
+    noise = cv2.merge([fine, _smooth_noise(rng, shape, 4.0), _smooth_noise(rng, shape, 30.0)])
+    weighted = cv2.multiply(cv2.resize(_OCTAVES[labels], size, interpolation=near), noise)
+    brightness = cv2.transform(weighted, np.ones((1, 3), np.float32))      # sum of the octaves
     brightness += np.float32(1.0)
+    np.maximum(brightness, np.float32(0.0), out=brightness)                # (convertScaleAbs below takes |x|)
     if roof_cells.any():
-        r = np.arange(shape[0])[:, None]
-        c = np.arange(shape[1])[None, :]
-        seam = ((r % 6) == 0) | (((c + 4 * ((r // 6) % 2)) % 8) == 0)     # rows of staggered tiles
-        brightness *= np.float32(1.0) - np.float32(0.45) * (amp[..., 3] * seam)
-    rgb = base * brightness[..., None]
-    np.clip(rgb, 0, 255, out=rgb)
-    return rgb.astype(np.uint8)
+        # rows of staggered tiles: a seam every 6 texel rows, and every 8 columns shifted by 4 on odd rows
+        r, c = np.arange(12)[:, None], np.arange(8)[None, :]
+        period = ((r % 6) == 0) | (((c + 4 * ((r // 6) % 2)) % 8) == 0)
+        seam = np.tile(period, (-(-shape[0] // 12), -(-shape[1] // 8)))[:shape[0], :shape[1]]
+        seam &= cv2.resize(roof_cells.astype(np.uint8), size, interpolation=near).astype(bool)
+        brightness[seam] *= np.float32(0.55)
+    rgb = cv2.multiply(cv2.resize(base, size, interpolation=near), cv2.merge([brightness, brightness, brightness]))
+    return cv2.convertScaleAbs(rgb)                                         # rounds, saturates to [0, 255]
 
 
 # -- layouts ------------------------------------------------------------------------------------------
@@ -546,12 +545,13 @@ def generate_terrain(seed: int, size: tuple[float, float] = (64.0, 64.0), *, cel
 def lake_crossing(*, cell_size: float = 0.5, texels_per_cell: int = 10, seed: int = 1_000_003) -> TerrainMap:
     """The hand-made layout of Fig 5.1 (never produced by :func:`generate_terrain`): 40 x 30 m.
 
-    A lake ``x in [8, 32]`` wide fills the middle band ``y in [9, 21]`` except
-    for a strip of grass along the east edge (``x > 34``); the start ``(20, 4)``
-    is on the south shore and the goal ``(20, 26)`` on the north shore. The
-    straight 22 m flight crosses 12 m of water; the route round the east end
-    (about 40 m) stays over grass, a road and beside two houses. A tree patch
-    sits on the west shore, so the west detour is no safer."""
+    A lake fills the middle band (``y`` about 9 to 21, its shore wobbling) from
+    the west edge to ``x`` about 34; east of it are grass and a road along
+    ``x in (36, 38.5)``. The start ``(20, 4)`` is on the south shore and the goal
+    ``(20, 26)`` on the north shore: the straight 22 m flight crosses about 12 m
+    of water, while the route round the east end (about 52 m, via ``(35, 4)``
+    and ``(35, 26)``) stays over textured ground, past two houses. Tree patches
+    sit on the west shore, where the lake reaches the map's edge anyway."""
     rows, cols = int(round(30.0 / cell_size)), int(round(40.0 / cell_size))
     xx, yy = np.meshgrid((np.arange(cols) + 0.5) * cell_size, (np.arange(rows) + 0.5) * cell_size)
     labels = np.full((rows, cols), Terrain.GRASS, dtype=np.uint8)
