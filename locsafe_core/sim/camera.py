@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import NamedTuple, Sequence
 
 import cv2
@@ -125,6 +126,26 @@ D435_LIKE = CameraIntrinsics()
 
 
 _DETAIL_LUT = DETAIL_AMPLITUDE.reshape(1, 256).astype(np.float32)
+
+@lru_cache(maxsize=16)
+def _blur_grid(k: "CameraIntrinsics") -> tuple[np.ndarray, np.ndarray]:
+    """Normalised image coordinates ``((u - cx) / fx, (v - cy) / fy)`` of a 3 x 3 grid of pixels
+    spanning the image (corners, edge midpoints, centre), where the blur's flow is sampled."""
+    uu, vv = np.meshgrid(np.linspace(0, k.width - 1, 3), np.linspace(0, k.height - 1, 3))
+    xn, yn = (uu.ravel() - k.cx) / k.fx, (vv.ravel() - k.cy) / k.fy
+    xn.setflags(write=False)
+    yn.setflags(write=False)
+    return xn, yn
+
+
+@lru_cache(maxsize=16)
+def _pixel_axes(k: "CameraIntrinsics") -> tuple[np.ndarray, np.ndarray]:
+    """Pixel column and row coordinates ``u`` ``(W,)`` and ``v`` ``(H,)`` as float32."""
+    u, v = np.arange(k.width, dtype=np.float32), np.arange(k.height, dtype=np.float32)
+    u.setflags(write=False)
+    v.setflags(write=False)
+    return u, v
+
 
 # Camera-to-body rotation of the downward camera: columns are the camera's x (right),
 # y (down in the image) and z (optical axis) in the body frame (x forward, y left, z up).
@@ -355,8 +376,7 @@ class DownwardCamera:
         self._check_height(pose)
         g = self._ray_z(pose)
         k = self.intrinsics
-        u = np.arange(k.width, dtype=np.float32)
-        v = np.arange(k.height, dtype=np.float32)
+        u, v = _pixel_axes(k)
         down = (np.float32(-g[0]) * u)[None, :] + (np.float32(-g[1]) * v - np.float32(g[2]))[:, None]  # -(ray z)
         with np.errstate(divide="ignore"):
             depth = np.float32(pose.position[2]) / down
@@ -377,28 +397,36 @@ class DownwardCamera:
             return 0.0, np.array([1.0, 0.0])
         self._check_height(pose)
         k = self.intrinsics
-        uu, vv = np.meshgrid(np.linspace(0, k.width - 1, 3), np.linspace(0, k.height - 1, 3))
-        uu, vv = uu.ravel(), vv.ravel()
-        g = self._ray_z(pose)
-        down = -(g[2] + g[0] * uu + g[1] * vv)
+        xn, yn = _blur_grid(k)
+        r = pose.rotation
+        down = -(r[2, 0] * xn + r[2, 1] * yn + r[2, 2])                # -(world z of the ray (xn, yn, 1))
         ok = down > pose.position[2] / self.max_depth
         if not ok.any():
             return 0.0, np.array([1.0, 0.0])
+        xn, yn = xn[ok], yn[ok]
         z = pose.position[2] / down[ok]
-        xn, yn = (uu[ok] - k.cx) / k.fx, (vv[ok] - k.cy) / k.fy
-        points = np.stack([xn * z, yn * z, z], axis=1)
-        v_c = pose.rotation.T @ pose.velocity
-        w_c = pose.rotation.T @ pose.angular_velocity
-        dx = -v_c[None, :] - np.cross(w_c[None, :], points)
-        flow = np.stack([k.fx * (dx[:, 0] - xn * dx[:, 2]) / z, k.fy * (dx[:, 1] - yn * dx[:, 2]) / z], axis=1)
-        moment = flow.T @ flow / len(flow)
-        values, vectors = np.linalg.eigh(moment)
-        return float(math.sqrt(max(values[-1], 0.0)) * self.exposure), vectors[:, -1]
+        x, y = xn * z, yn * z
+        vx, vy, vz = r.T @ pose.velocity
+        wx, wy, wz = r.T @ pose.angular_velocity
+        # dX/dt = -v_c - omega_c x X
+        dx = -vx - (wy * z - wz * y)
+        dy = -vy - (wz * x - wx * z)
+        dz = -vz - (wx * y - wy * x)
+        fu = k.fx * (dx - xn * dz) / z
+        fv = k.fy * (dy - yn * dz) / z
+        a, b, c = float(np.mean(fu * fu)), float(np.mean(fu * fv)), float(np.mean(fv * fv))
+        # largest eigenvalue and its eigenvector of the 2 x 2 moment [[a, b], [b, c]]
+        largest = 0.5 * (a + c) + math.hypot(0.5 * (a - c), b)
+        direction = np.array([b, largest - a]) if abs(b) > 1e-12 * max(a, c, 1e-300) else (
+            np.array([1.0, 0.0]) if a >= c else np.array([0.0, 1.0]))
+        n = float(np.hypot(*direction))
+        direction = direction / n if n > 0 else np.array([1.0, 0.0])
+        return math.sqrt(max(largest, 0.0)) * self.exposure, direction
 
     # -- rendering ----------------------------------------------------------------------------------
 
     def _add_detail(self, terrain: TerrainMap, rgb: np.ndarray, labels: np.ndarray, h_ground: np.ndarray,
-                    pose: CameraPose, t: float) -> np.ndarray:
+                    h_inverse: np.ndarray, pose: CameraPose, t: float) -> np.ndarray:
         """Multiply the view by ``1 + DETAIL_AMPLITUDE[label] * detail``: the terrain's wrapping
         detail tile warped by the same homography, at the pyramid level whose texel is
         no smaller than the ground size of a pixel at the image centre (a mipmap),
@@ -414,7 +442,8 @@ class DownwardCamera:
         n_levels = terrain.detail_levels
         if level >= n_levels:
             return rgb
-        centre = cv2.perspectiveTransform(np.array([[[k.cx, k.cy]]]), np.linalg.inv(h_ground))[0, 0]
+        centre = h_inverse @ np.array([k.cx, k.cy, 1.0])
+        centre = centre[:2] / centre[2]                                     # the ground point at the image centre
         period = terrain.detail_period
 
         def warp(lv: int, shift: Sequence[float] = (0.0, 0.0)) -> np.ndarray:
@@ -449,6 +478,7 @@ class DownwardCamera:
         if not math.isfinite(t):
             raise ValueError(f"t must be a finite time in seconds, got {t!r}")
         h_ground = self.homography(pose)                                # checks the height
+        h_inverse = np.linalg.inv(h_ground)
         k = self.intrinsics
         cz = float(pose.position[2])
         g = self._ray_z(pose)
@@ -461,7 +491,7 @@ class DownwardCamera:
                              f"the horizon (optical axis elevation {axis_elevation:.1f} deg; looking down is -90)")
         # ground window the view can see, in world metres
         if visible.all():
-            ground = cv2.perspectiveTransform(corners[None].astype(np.float64), np.linalg.inv(h_ground))[0]
+            ground = cv2.perspectiveTransform(corners[None].astype(np.float64), h_inverse)[0]
             x_lo, y_lo = ground.min(axis=0)
             x_hi, y_hi = ground.max(axis=0)
         else:
@@ -494,7 +524,7 @@ class DownwardCamera:
                                       borderMode=cv2.BORDER_CONSTANT, borderValue=self.outside_rgb)
             labels = cv2.warpPerspective(np.ascontiguousarray(terrain.labels[cr0:cr1, cc0:cc1]), h_ground @ a_cell, size,
                                          flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=NONE)
-            rgb = self._add_detail(terrain, rgb, labels, h_ground, pose, float(t))
+            rgb = self._add_detail(terrain, rgb, labels, h_ground, h_inverse, pose, float(t))
         depth = self.depth(pose)
         if not visible.all():
             unseen = ~np.isfinite(depth)
