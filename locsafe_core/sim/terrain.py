@@ -114,7 +114,10 @@ def semantic_rgb(labels: np.ndarray) -> np.ndarray:
 
 def semantic_gray(labels: np.ndarray) -> np.ndarray:
     """The semantic mask as one grey level per class (:data:`GRAY_LEVELS`), uint8 (Section 5.3.2)."""
-    return GRAY_LEVELS[np.asarray(labels, dtype=np.uint8)]
+    labels = np.asarray(labels, dtype=np.uint8)
+    if labels.ndim == 2 and labels.size:
+        return cv2.LUT(labels, GRAY_LEVELS)                                 # a table lookup, several times faster
+    return GRAY_LEVELS[labels]
 
 
 def _hash_uniform(rows: np.ndarray, cols: np.ndarray, frame: int, seed: int) -> np.ndarray:

@@ -19,6 +19,10 @@ def test_classes_have_ids_and_names():
     # every class has its own colour and grey level in the semantic images
     assert len({tuple(T.PALETTE[c]) for c in Terrain}) == len(Terrain)
     assert len({int(T.GRAY_LEVELS[c]) for c in Terrain}) == len(Terrain)
+    labels = np.array([[0, 1, 2, 3], [4, 5, 6, NONE]], dtype=np.uint8)
+    np.testing.assert_array_equal(T.semantic_gray(labels), T.GRAY_LEVELS[labels])
+    np.testing.assert_array_equal(T.semantic_gray(labels[0]), T.GRAY_LEVELS[labels[0]])
+    assert T.semantic_rgb(labels).shape == (2, 4, 3) and tuple(T.semantic_rgb(labels)[1, 2]) == (255, 255, 255)
 
 
 def test_grid_convention_and_label_lookup():
