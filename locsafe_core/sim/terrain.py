@@ -18,6 +18,13 @@ odometry (Eq 5.6) can do with them, as in the thesis's experiments:
   (Figs 5.13-5.15);
 - white: a featureless uniform patch, nothing to detect (Figs 5.16, 5.19).
 
+Texels of 5 cm are coarse for a camera a few metres up (a texel spans
+several pixels and bilinear magnification leaves no corners), so the camera
+multiplies textured classes by a static *detail texture* finer than a texel
+(:meth:`TerrainMap.detail`, a periodic grain with a mipmap pyramid), and tree
+canopies by the same grain as leaves, shifted by the wind
+(:meth:`TerrainMap.canopy_offsets`).
+
 Grid convention: ``labels[row, col]`` is the cell covering
 ``x in [ox + col s, ox + (col + 1) s)``, ``y in [oy + row s, oy + (row + 1) s)``
 with ``(ox, oy) = origin`` and ``s = cell_size``; texel ``(i, j)`` likewise
@@ -193,7 +200,7 @@ class TerrainMap:
     name: str = "terrain"
     start: tuple[float, float] | None = None
     goal: tuple[float, float] | None = None
-    wind_amplitude: float = 0.08      # m, canopy sway
+    wind_amplitude: float = 0.15      # m, canopy sway
     wind_frequency: float = 0.7       # Hz, the main sway
     flicker_rate: float = 30.0        # Hz: glare sparkles and leaf flutter are redrawn this often
     detail_ratio: int = 5             # texel_size / detail_size
