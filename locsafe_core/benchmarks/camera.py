@@ -18,7 +18,7 @@ Rows, each a median over repeated calls in one run:
 
 ``ratio_vs_reference`` is how many times faster than its reference a row ran
 (below 1: slower; rows at one size are compared with the warp at that size).
-The issue's budget is render + visual odometry under 5 ms per frame at the
+The book's budget is render + visual odometry under 5 ms per frame at the
 policy's size; the render's share is the 240 x 180 rows here, the VO's is
 ``benchmarks.visual_odometry``.
 """
