@@ -240,3 +240,13 @@ def test_bad_inputs_raise_clear_errors():
         policy_image(np.zeros((0, 0), np.uint8))
     with pytest.raises(ValueError, match=r"t must be a finite time in seconds, got nan"):
         CAM.render(terrain, CameraPose.looking_down([0.0, 0.0, 2.0]), float("nan"))
+
+
+def test_camera_benchmark_runs(tmp_path, monkeypatch):
+    from locsafe_core.benchmarks import camera as bench
+
+    monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path))
+    rows = bench.main(repeats=2)
+    assert rows[0]["ratio_vs_reference"] == 1.0 and rows[0]["case"].startswith("reference")
+    assert len(rows) == 13 and all(r["median_ms"] > 0 for r in rows)
+    assert (tmp_path / "benchmarks" / "camera.json").is_file()
