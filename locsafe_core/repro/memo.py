@@ -90,11 +90,14 @@ def imported_sources(modules: tuple[str, ...]) -> list:
                     target = node.module.removeprefix("locsafe_core").lstrip(".")
                 else:
                     continue
-                if node.module:  # ``from .a import b``: module a (b may be a name in it or a submodule)
+                # ``from a import b``: submodule a.b where there is one, else a name of
+                # module a; a package's __init__ that merely gathers its modules
+                # computes nothing a cached value depends on
+                names = [f"{target}.{a.name}" if target else a.name for a in node.names]
+                submodules = [n for n in names if _module_file(root, n) is not None]
+                todo += submodules
+                if len(submodules) < len(names):
                     todo.append(target)
-                # ``from . import b``: submodule b only; a package's __init__ that merely
-                # gathers its modules computes nothing a cached value depends on
-                todo += [f"{target}.{a.name}" if target else a.name for a in node.names]
     return sorted(set(seen.values()))
 
 
