@@ -127,6 +127,16 @@ def semantic_gray(labels: np.ndarray) -> np.ndarray:
     return GRAY_LEVELS[labels]
 
 
+def _sin_of_sum(f: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """``sin(f[j] + g[i])`` on the grid ``(len(g), len(f))``, float32, as
+    ``sin f cos g + cos f sin g``: two sines per row and column instead of one per
+    element. Each element depends on its own ``f[j]`` and ``g[i]`` only (no sum over the
+    grid), so a texel's value does not depend on the window it is computed in."""
+    sf, cf = np.sin(f).astype(np.float32), np.cos(f).astype(np.float32)
+    sg, cg = np.sin(g).astype(np.float32), np.cos(g).astype(np.float32)
+    return sf[None, :] * cg[:, None] + cf[None, :] * sg[:, None]
+
+
 def _hash_uniform(rows: np.ndarray, cols: np.ndarray, frame: int, seed: int) -> np.ndarray:
     """A uniform number in [0, 1) per (row, col, frame, seed), float32: an integer hash
     (murmur3's finaliser), so a texel's value does not depend on the window it is read in."""
@@ -307,8 +317,11 @@ class TerrainMap:
         frame = int(math.floor(t * self.flicker_rate))
         water = lab == Terrain.WATER
         if water.any():
-            ii, jj = np.nonzero(water)
-            out[ii, jj] = self._water(ii + r0, jj + c0, t, frame)
+            # dense over the water's bounding box in the window, copied where the texel is water
+            wr, wc = np.flatnonzero(water.any(axis=1)), np.flatnonzero(water.any(axis=0))
+            box = (slice(wr[0], wr[-1] + 1), slice(wc[0], wc[-1] + 1))
+            colour = self._water(r0 + wr[0], r0 + wr[-1] + 1, c0 + wc[0], c0 + wc[-1] + 1, t, frame)
+            np.copyto(out[box], colour, where=water[box][..., None])
         tree = lab == Terrain.TREE
         if tree.any():
             self._sway(out, tree, r0, r1, c0, c1, t, frame)
@@ -360,20 +373,38 @@ class TerrainMap:
         s = self.texel_size
         return (self.origin[0] + (cols + 0.5) * s, self.origin[1] + (rows + 0.5) * s)
 
-    def _water(self, rows: np.ndarray, cols: np.ndarray, t: float, frame: int) -> np.ndarray:
-        """Water colour of the given texels at time ``t``: ripples (sum of travelling sines),
-        glare on their crests, and sparkles redrawn every frame. ``(n, 3)`` uint8."""
-        x, y = self._world_xy(rows, cols)
+    def _water(self, r_lo: int, r_hi: int, c_lo: int, c_hi: int, t: float, frame: int) -> np.ndarray:
+        """Water colour of the texels ``[r_lo:r_hi, c_lo:c_hi]`` at time ``t``, ``(rows, cols, 3)``
+        uint8: ripples (a sum of travelling sines), glare on their crests, and sparkles
+        redrawn every frame."""
+        r, c = np.arange(r_lo, r_hi), np.arange(c_lo, c_hi)
+        x = self.origin[0] + (c + 0.5) * self.texel_size
+        y = self.origin[1] + (r + 0.5) * self.texel_size
         wv = self._waves
-        ripple = np.zeros(rows.shape, dtype=np.float32)
+        ripple = np.zeros((len(r), len(c)), dtype=np.float32)
         for (kx, ky), om, ph, a in zip(wv.k, wv.omega, wv.phase, wv.amplitude):
-            ripple += np.float32(a) * np.sin((kx * x + ky * y) - (om * t - ph)).astype(np.float32)
-        ripple *= np.float32(2.2)                                  # about [-1, 1]
-        glare = np.clip((ripple - 0.45) * 3.0, 0.0, 1.0) ** 2
-        sparkle = _hash_uniform(rows, cols, frame, self.seed) > 0.985
-        base = _BASE[Terrain.WATER] * (1.0 + 0.35 * ripple)[:, None]
-        colour = base + (255.0 - base) * np.maximum(glare, 0.9 * sparkle)[:, None]
-        return np.clip(colour, 0, 255).astype(np.uint8)
+            ripple += np.float32(a) * _sin_of_sum(kx * x, ky * y - (om * t - ph))
+        ripple *= np.float32(2.2)                                     # about [-1, 1]
+        glare = np.clip((ripple - np.float32(0.45)) * np.float32(3.0), 0.0, 1.0)
+        glare *= glare
+        sparkle = _hash_uniform(r[:, None], c[None, :], frame, self.seed) > 0.985
+        np.maximum(glare, np.float32(0.9) * sparkle, out=glare)
+        ripple *= np.float32(0.35)
+        ripple += np.float32(1.0)
+        base = _BASE[Terrain.WATER] * ripple[..., None]                   # (rows, cols, 3)
+        colour = base + (np.float32(255.0) - base) * glare[..., None]
+        return cv2.convertScaleAbs(np.maximum(colour, np.float32(0.0)))   # rounds, saturates to [0, 255]
+
+    def _box_xy(self, rows: np.ndarray, cols: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray],
+                                                                    tuple[np.ndarray, np.ndarray]]:
+        """World ``x`` of the columns and ``y`` of the rows of the bounding box of the texels
+        ``(rows, cols)``, and each texel's index ``(i, j)`` in that box."""
+        r_lo, c_lo = int(rows.min()), int(cols.min())
+        r = np.arange(r_lo, int(rows.max()) + 1)
+        c = np.arange(c_lo, int(cols.max()) + 1)
+        x = self.origin[0] + (c + 0.5) * self.texel_size
+        y = self.origin[1] + (r + 0.5) * self.texel_size
+        return (x, y), (rows - r_lo, cols - c_lo)
 
     def _sway(self, out: np.ndarray, tree: np.ndarray, r0: int, r1: int, c0: int, c1: int, t: float,
               frame: int) -> None:
@@ -384,12 +415,15 @@ class TerrainMap:
         h, w = self._texel_labels.shape
         ii, jj = np.nonzero(tree)
         rows, cols = ii + r0, jj + c0
-        x, y = self._world_xy(rows, cols)
+        (x, y), (bi, bj) = self._box_xy(rows, cols)
         p = self._wind_phase
         wt = 2.0 * np.pi * self.wind_frequency * t
-        gust = np.sin(wt - 0.35 * (x + 0.6 * y) + p[0])                      # a gust crossing the canopy
-        dx = gust + 0.7 * np.sin(2.9 * wt + 5.0 * x + 3.0 * y + p[1]) + 0.4 * np.sin(4.3 * wt + 9.0 * y + p[2])
-        dy = 0.6 * gust + 0.7 * np.sin(3.3 * wt + 4.0 * y - 5.0 * x + p[3]) + 0.4 * np.sin(4.9 * wt + 9.0 * x + p[4])
+        # each sine of (a x + b y + c) is evaluated on the texels' bounding box as sin(a x) cos(b y + c) + ...
+        gust = _sin_of_sum(-0.35 * x, wt - 0.21 * y + p[0])                 # a gust crossing the canopy
+        dx = (gust + 0.7 * _sin_of_sum(5.0 * x, 3.0 * y + 2.9 * wt + p[1])
+              + 0.4 * np.sin(4.3 * wt + 9.0 * y + p[2]).astype(np.float32)[:, None])[bi, bj]
+        dy = (0.6 * gust + 0.7 * _sin_of_sum(-5.0 * x, 4.0 * y + 3.3 * wt + p[3])
+              + 0.4 * np.sin(4.9 * wt + 9.0 * x + p[4]).astype(np.float32)[None, :])[bi, bj]
         scale = self.wind_amplitude / (2.1 * s)                              # texels
         # bilinear sample of the static canopy at the displaced (global) texel coordinates,
         # clamped to the map: computed from global indices, so independent of the window
