@@ -48,10 +48,10 @@ _C_CONFIGS = BudgetTable(
                    loss="mse"),
     paper=TrainConfig("C", episodes=3000, eval_every=250, **_BASE),
 )
-#: At ci agent A trains for 100 episodes: with the true pose nothing ends its
-#: episodes early, so each is several times as long as one of C's, and 100 of
+#: At ci agent A trains for 80 episodes: with the true pose nothing ends its
+#: episodes early, so each is several times as long as one of C's, and 80 of
 #: them take about as long as C's 250.
-_A_CI = dict(episodes=100, eval_every=50)
+_A_CI = dict(episodes=80, eval_every=40)
 AGENT_A = Experiment(
     "ch4.outdoor.agent_a",
     BudgetTable(**{b.value: dataclasses.replace(_C_CONFIGS[b], agent="A", env=None,

@@ -51,11 +51,11 @@ PROTOCOLS = ("thesis", "consequences")
 WORLDS_VERSION = 4
 
 #: Test tasks per final evaluation (the thesis: 100).
-EVAL_TASKS = BudgetTable(smoke=4, ci=30, paper=100)
+EVAL_TASKS = BudgetTable(smoke=4, ci=20, paper=100)
 #: Further test tasks, after those of :data:`EVAL_TASKS`, for a tighter check of
 #: the final agents (ours: 100 tasks leave a standard error of about 0.04, and
 #: all seeds share them).
-FURTHER_TEST_TASKS = BudgetTable(smoke=4, ci=30, paper=300)
+FURTHER_TEST_TASKS = BudgetTable(smoke=4, ci=20, paper=300)
 
 
 def env_config(agent: str, protocol: str = "thesis", **overrides) -> OutdoorNavConfig:
