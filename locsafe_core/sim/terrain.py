@@ -324,7 +324,7 @@ class TerrainMap:
             np.copyto(out[box], colour, where=water[box][..., None])
         tree = lab == Terrain.TREE
         if tree.any():
-            self._sway(out, tree, r0, r1, c0, c1, t, frame)
+            self._sway(out, tree, r0, c0, t, frame)
         return out
 
     @property
@@ -369,10 +369,6 @@ class TerrainMap:
         camera adds the finer detail texture, :meth:`detail`, on top)."""
         return self.texture_window(t)
 
-    def _world_xy(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        s = self.texel_size
-        return (self.origin[0] + (cols + 0.5) * s, self.origin[1] + (rows + 0.5) * s)
-
     def _water(self, r_lo: int, r_hi: int, c_lo: int, c_hi: int, t: float, frame: int) -> np.ndarray:
         """Water colour of the texels ``[r_lo:r_hi, c_lo:c_hi]`` at time ``t``, ``(rows, cols, 3)``
         uint8: ripples (a sum of travelling sines), glare on their crests, and sparkles
@@ -406,8 +402,7 @@ class TerrainMap:
         y = self.origin[1] + (r + 0.5) * self.texel_size
         return (x, y), (rows - r_lo, cols - c_lo)
 
-    def _sway(self, out: np.ndarray, tree: np.ndarray, r0: int, r1: int, c0: int, c1: int, t: float,
-              frame: int) -> None:
+    def _sway(self, out: np.ndarray, tree: np.ndarray, r0: int, c0: int, t: float, frame: int) -> None:
         """Overwrite the tree texels of ``out`` with the canopy displaced by the wind at ``t``:
         a gust wave travelling across the map and leaf-scale turbulence, amplitude
         ``wind_amplitude`` m, plus flutter (brightness noise redrawn every frame)."""
@@ -457,6 +452,8 @@ def _detail_pyramid() -> tuple[np.ndarray, ...]:
     for level in levels:
         level.setflags(write=False)
     return tuple(levels)
+
+
 def _static_texture(labels: np.ndarray, texels_per_cell: int, rng: np.random.Generator) -> np.ndarray:
     """The static RGB texture of a label grid: per-class base colour times a brightness
     ``1 + a_fine n_fine + a_medium n_medium + a_coarse n_coarse`` (three octaves of
