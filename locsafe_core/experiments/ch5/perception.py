@@ -362,8 +362,8 @@ MOTION = BudgetTable(
     ci=MotionRun(rates_deg_s=(0.0, 30.0, 60.0, 120.0, 240.0, 480.0), duration=3.0),
     paper=MotionRun(rates_deg_s=(0.0, 15.0, 30.0, 60.0, 90.0, 120.0, 180.0, 240.0, 360.0, 480.0, 720.0), duration=6.0),
 )
-#: The gentle and the violent rocking of Fig 5.9 (deg/s).
-GENTLE_RATE, VIOLENT_RATE = 30.0, 240.0
+#: The gentle, the rough and the violent rocking of Fig 5.9 (deg/s).
+GENTLE_RATE, ROUGH_RATE, VIOLENT_RATE = 30.0, 120.0, 240.0
 
 
 def motion_sweep(budget: "str | None" = None, config: VOConfig | None = None,
@@ -371,7 +371,7 @@ def motion_sweep(budget: "str | None" = None, config: VOConfig | None = None,
     """VO along a 1 m/s flight over grass rocking at each peak rate of the budget (deg/s)."""
     run = MOTION.pick(budget)
     terrain = uniform_terrain(Terrain.GRASS, (40.0, 40.0)) if terrain is None else terrain
-    rates = sorted(set(run.rates_deg_s) | {GENTLE_RATE, VIOLENT_RATE})
+    rates = sorted(set(run.rates_deg_s) | {GENTLE_RATE, ROUGH_RATE, VIOLENT_RATE})
     out = {}
     for r in rates:
         times, poses = wobble_poses((-0.5 * run.duration, 0.0), OUTDOOR_HEIGHT, 1.0, run.duration, math.radians(r))
@@ -380,32 +380,34 @@ def motion_sweep(budget: "str | None" = None, config: VOConfig | None = None,
 
 
 def motion_numbers(sweep: dict[float, VOTrace]) -> dict[str, Any]:
-    g, v = sweep[GENTLE_RATE], sweep[VIOLENT_RATE]
-    return {"gentle_rate_deg_s": GENTLE_RATE, "violent_rate_deg_s": VIOLENT_RATE,
-            "rmse_gentle_m": round(g.rmse, 4), "rmse_violent_m": round(v.rmse, 4),
-            "failure_rate_gentle": round(g.failure_rate, 4), "failure_rate_violent": round(v.failure_rate, 4),
+    g, r, v = sweep[GENTLE_RATE], sweep[ROUGH_RATE], sweep[VIOLENT_RATE]
+    return {"gentle_rate_deg_s": GENTLE_RATE, "rough_rate_deg_s": ROUGH_RATE, "violent_rate_deg_s": VIOLENT_RATE,
+            "rmse_gentle_m": round(g.rmse, 4), "rmse_rough_m": round(r.rmse, 4), "rmse_violent_m": round(v.rmse, 4),
+            "failure_rate_gentle": round(g.failure_rate, 4), "failure_rate_rough": round(r.failure_rate, 4),
+            "failure_rate_violent": round(v.failure_rate, 4),
             "sweep": [{"rate_deg_s": r, "rmse_m": round(t.rmse, 4), "failure_rate": round(t.failure_rate, 4),
                        "median_blur_px": round(float(np.median(t.blur_px)), 3)} for r, t in sweep.items()]}
 
 
 def motion_figure(sweep: dict[float, VOTrace]) -> plt.Figure:
-    """Fig 5.9: estimate vs truth for the gentle and the violent rocking; error and failures vs rate."""
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    for ax, rate in zip(axes[:2], (GENTLE_RATE, VIOLENT_RATE)):
+    """Fig 5.9: estimate vs truth for the gentle, rough and violent rocking; error and failures vs rate."""
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    names = {GENTLE_RATE: "gentle", ROUGH_RATE: "rough", VIOLENT_RATE: "violent"}
+    for ax, rate in zip(axes[:3], names):
         tr = sweep[rate]
         ax.plot(tr.time, tr.true_position[:, 0], "k-", lw=2.5, alpha=0.35, label="truth x")
         ax.plot(tr.time, tr.estimated_position[:, 0], "C0-", label="VO x")
         ax.plot(tr.time, tr.true_position[:, 1], "k--", lw=2.5, alpha=0.35, label="truth y")
         ax.plot(tr.time, tr.estimated_position[:, 1], "C1-", label="VO y")
         bad = ~tr.ok
-        ax.plot(tr.time[bad], tr.estimated_position[bad, 0], "rx", ms=5, label="VO failed")
-        ax.set_title(f"{'gentle' if rate == GENTLE_RATE else 'violent'}: peak rate {rate:g} deg/s\n"
+        ax.plot(tr.time[bad], tr.estimated_position[bad, 0], "rx", ms=4, mew=0.8, label="VO failed", zorder=1)
+        ax.set_title(f"{names[rate]}: peak rate {rate:g} deg/s\n"
                      f"RMSE {tr.rmse:.2f} m, failed {tr.failure_rate:.0%} of frames", fontsize=9)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("position (m)")
     axes[0].legend(fontsize=7)
     rates = np.array(list(sweep))
-    ax = axes[2]
+    ax = axes[3]
     ax.plot(rates, [sweep[r].rmse for r in rates], "o-", label="RMSE (m)")
     ax.set_xlabel("peak angular rate (deg/s)")
     ax.set_ylabel("RMSE (m)")
