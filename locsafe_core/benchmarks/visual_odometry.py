@@ -7,18 +7,19 @@ at the policy's 240 x 180 and at the thesis's 480 x 360:
 - the reference: ``cv2.ORB_create().detect`` with OpenCV's defaults (500
   features, 8 levels, Harris score) on the same image;
 - ORB detection + description with :class:`VOConfig`'s defaults (200 features,
-  3 levels, FAST score), chosen for speed;
-- the ratio-test matching and the PnP/RANSAC (+ LM refinement) on their own;
+  2 levels, FAST score), chosen for speed;
+- the ratio-test matching and the PnP/RANSAC (SQPnP, no LM refinement: the defaults) on their own;
 - one full :meth:`VisualOdometry.step` (detect, match, PnP, chain, back-project
   the frame as the next reference) with the chosen defaults and with OpenCV's
   ORB defaults; frame to frame (``keyframe_inliers`` above ``n_features``), so
   every timed step tracks a real pair and stores a new reference.
 
 Each row gives the median and how many times faster than the reference it
-ran (below 1: slower). The frame pair is rendered here, the same way as the
-unit tests do (a homography of the ground plane), so the benchmark does not
-depend on the terrain renderer; the estimate is checked against the truth
-before anything is timed.
+ran (below 1: slower). The frame pair is filmed by the book's downward camera
+(:class:`~locsafe_core.sim.camera.DownwardCamera`, no motion blur) over uniform
+grass (:func:`~locsafe_core.sim.terrain.uniform_terrain`), the ground the
+drone flies over; the estimate is checked against the truth before anything
+is timed. Rendering itself is timed by ``locsafe_core.benchmarks.camera``.
 """
 
 from __future__ import annotations
@@ -29,11 +30,11 @@ import cv2
 import numpy as np
 
 from . import against, median_seconds, report
-from ..sim.camera import D435_LIKE, CameraIntrinsics
+from ..sim.camera import D435_LIKE, CameraIntrinsics, CameraPose, DownwardCamera
+from ..sim.terrain import Terrain, TerrainMap, uniform_terrain
 from ..slam.visual_odometry import VisualOdometry, VOConfig, invert_pose, pose_matrix
 
 HEIGHT = 1.5  # m
-TEXTURE_SIZE, TEXTURE_RES = 2048, 0.0025  # pixels, m / pixel: 5.12 m of ground
 MOTION = (0.05, 0.0, math.radians(3.0))  # x (m), y (m), yaw (rad) between the two frames
 #: OpenCV's ORB defaults, the configuration the speed of the chosen one is compared with.
 FRAME_TO_FRAME = 10**6
@@ -45,15 +46,9 @@ POSITION_CHECK = 0.05
 TARGET_MS = 5.0
 
 
-def _ground_texture(seed: int = 0) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    fine = cv2.GaussianBlur(rng.standard_normal((TEXTURE_SIZE, TEXTURE_SIZE)).astype(np.float32), (0, 0), 3.0)
-    coarse = cv2.GaussianBlur(rng.standard_normal((TEXTURE_SIZE, TEXTURE_SIZE)).astype(np.float32), (0, 0), 12.0)
-    texture = 128.0 + 35.0 * fine / fine.std() + 35.0 * coarse / coarse.std()
-    for _ in range(150):
-        centre = tuple(int(v) for v in rng.integers(0, TEXTURE_SIZE, 2))
-        cv2.circle(texture, centre, int(rng.integers(8, 40)), float(rng.uniform(0, 255)), -1)
-    return np.clip(texture, 0, 255).astype(np.uint8)
+def _ground() -> TerrainMap:
+    """Uniform grass, large enough for both frames (the texture is drawn from a fixed seed)."""
+    return uniform_terrain(Terrain.GRASS, (8.0, 8.0))
 
 
 def _downward_pose(x: float, y: float, yaw: float) -> np.ndarray:
@@ -62,18 +57,10 @@ def _downward_pose(x: float, y: float, yaw: float) -> np.ndarray:
                        [x, y, HEIGHT])
 
 
-def _render(texture: np.ndarray, camera: CameraIntrinsics, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Grey view and z-depth of the plane z = 0 (``K [r1' r2' -R^T t]`` homography)."""
-    rotation, position = pose[:3, :3], pose[:3, 3]
-    half = texture.shape[0] * TEXTURE_RES / 2.0
-    texture_to_ground = np.array([[TEXTURE_RES, 0.0, TEXTURE_RES / 2 - half],
-                                  [0.0, TEXTURE_RES, TEXTURE_RES / 2 - half], [0.0, 0.0, 1.0]])
-    rt = rotation.T
-    homography = camera.matrix @ np.column_stack([rt[:, 0], rt[:, 1], -rt @ position]) @ texture_to_ground
-    image = cv2.warpPerspective(texture, homography, camera.size, flags=cv2.INTER_LINEAR)
-    u, v = np.meshgrid(np.arange(camera.width), np.arange(camera.height))
-    ray_z = (u - camera.cx) / camera.fx * rotation[2, 0] + (v - camera.cy) / camera.fy * rotation[2, 1] + rotation[2, 2]
-    return image, (-position[2] / ray_z).astype(np.float32)
+def _render(terrain: TerrainMap, camera: CameraIntrinsics, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Grey view and z-depth of ``terrain`` from the camera-to-world ``pose`` (no motion blur)."""
+    frame = DownwardCamera(camera, exposure=0.0).render(terrain, CameraPose(pose[:3, 3], pose[:3, :3]))
+    return frame.gray, frame.depth
 
 
 def _alternating_step(vo: VisualOdometry, frames: list[tuple[np.ndarray, np.ndarray]]):
@@ -90,9 +77,9 @@ def _alternating_step(vo: VisualOdometry, frames: list[tuple[np.ndarray, np.ndar
     return call
 
 
-def _size_rows(texture: np.ndarray, camera: CameraIntrinsics) -> list[tuple[str, float]]:
+def _size_rows(terrain: TerrainMap, camera: CameraIntrinsics) -> list[tuple[str, float]]:
     start, end = _downward_pose(0.0, 0.0, 0.0), _downward_pose(*MOTION)
-    frames = [_render(texture, camera, start), _render(texture, camera, end)]
+    frames = [_render(terrain, camera, start), _render(terrain, camera, end)]
     image = frames[1][0]
     size = f"{camera.width}x{camera.height}"
 
@@ -135,10 +122,10 @@ def _size_rows(texture: np.ndarray, camera: CameraIntrinsics) -> list[tuple[str,
 
 
 def main() -> None:
-    texture = _ground_texture()
+    terrain = _ground()
     rows = []
     for camera in (D435_LIKE.scaled(240, 180), D435_LIKE):
-        cases = _size_rows(texture, camera)
+        cases = _size_rows(terrain, camera)
         rows += against(cases[0][1], cases)
     for row in rows:
         row["target_ms"] = TARGET_MS if row["case"].startswith("240x180 full VO step") else None
