@@ -32,7 +32,7 @@ import numpy as np
 from . import against, median_seconds, report
 from ..sim.camera import D435_LIKE, CameraIntrinsics, CameraPose, DownwardCamera
 from ..sim.terrain import Terrain, TerrainMap, uniform_terrain
-from ..slam.visual_odometry import VisualOdometry, VOConfig, invert_pose, pose_matrix
+from ..slam.visual_odometry import VisualOdometry, VOConfig, pose_matrix
 
 HEIGHT = 1.5  # m
 MOTION = (0.05, 0.0, math.radians(3.0))  # x (m), y (m), yaw (rad) between the two frames

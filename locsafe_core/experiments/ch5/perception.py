@@ -40,7 +40,8 @@ import numpy as np
 
 from ...control.waypoints import Flight, fly_waypoints
 from ...repro.budgets import BudgetTable
-from ...sim.camera import D435_LIKE, POLICY_SIZE, CameraPose, DownwardCamera, camera_pose
+from ...sim import quaternion as quat
+from ...sim.camera import D435_LIKE, DOWNWARD_MOUNT, POLICY_SIZE, CameraPose, DownwardCamera, camera_pose
 from ...sim.quadrotor import hover_state
 from ...sim.terrain import (CLASS_NAMES, PALETTE, TEXTURED, Terrain, TerrainMap, semantic_rgb,
                             uniform_terrain)
@@ -113,9 +114,6 @@ def wobble_poses(start: Sequence[float], height: float, speed: float, duration: 
     ``phi = A sin(w t)``, ``theta = A sin(w t + pi / 2) / 2``, with ``w = peak_rate / A``
     so that the roll rate peaks at ``peak_rate`` (rad/s): the body motion of a violent
     manoeuvre without its translation. ``peak_rate = 0`` is a level flight."""
-    from ...sim import quaternion as quat
-    from ...sim.camera import DOWNWARD_MOUNT
-
     if not (math.isfinite(peak_rate) and peak_rate >= 0):
         raise ValueError(f"peak_rate must be a finite angular rate >= 0 rad/s, got {peak_rate!r}")
     times = _times(duration, dt)
@@ -489,7 +487,8 @@ def square_numbers(runs: dict[str, SquareRun]) -> dict[str, Any]:
 
 def square_figure(runs: dict[str, SquareRun]) -> plt.Figure:
     """Fig 5.10: both flights' true paths coloured by VO error, estimates dashed, failures marked."""
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), gridspec_kw={"width_ratios": [1, 1, 1.2]})
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.4), gridspec_kw={"width_ratios": [1, 1.2, 1.2]},
+                             layout="constrained")
     vmax = max(float(np.percentile(r.trace.error, 99)) for r in runs.values()) or 1.0
     for ax, r in zip(axes[:2], runs.values()):
         tr = r.trace
@@ -505,7 +504,7 @@ def square_figure(runs: dict[str, SquareRun]) -> plt.Figure:
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
     axes[0].legend(fontsize=7, loc="center")
-    fig.colorbar(sc, ax=axes[:2], label="VO position error (m)", shrink=0.8)
+    fig.colorbar(sc, ax=axes[1], label="VO position error (m)", shrink=0.8)
     ax = axes[2]
     for i, r in enumerate(runs.values()):
         ax.plot(r.trace.time, r.trace.error, f"C{i}-", label=f"{r.name}: error")
@@ -721,7 +720,10 @@ def floor_figure(terrain: TerrainMap, pose: CameraPose) -> plt.Figure:
     _map_background(axes[0], terrain)
     axes[0].plot(*terrain.start, "ko", ms=9, label="start")
     axes[0].plot(*terrain.goal, "r*", ms=14, label="goal")
-    corners = cv2.perspectiveTransform(VIEW_CAMERA._corners()[None], np.linalg.inv(VIEW_CAMERA.homography(pose)))[0]
+    k = VIEW_CAMERA.intrinsics
+    image_corners = np.array([[-0.5, -0.5], [k.width - 0.5, -0.5], [k.width - 0.5, k.height - 0.5],
+                              [-0.5, k.height - 0.5]])
+    corners = cv2.perspectiveTransform(image_corners[None], np.linalg.inv(VIEW_CAMERA.homography(pose)))[0]
     axes[0].fill(corners[:, 0], corners[:, 1], fc="none", ec="C0", lw=1.5, label="camera footprint")
     axes[0].legend(fontsize=7, loc="upper left")
     axes[0].set_xlabel("x (m)")
