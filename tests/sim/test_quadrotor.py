@@ -390,7 +390,9 @@ def test_page_helpers_doublet_attitude_difference_and_layout_figure():
     assert ex.attitude_difference(quat.IDENTITY, small) == pytest.approx(1e-10, rel=1e-6)
     with pytest.raises(ValueError, match="whole number of steps"):
         ex.fly(Quadrotor(dt=0.0015), hover_state(), commands[:2])
-    assert [row["parameter"] for row in ex.parameter_table()][-1] == "thrust_to_weight"
+    names = [row["parameter"] for row in ex.parameter_table()]
+    assert names[-4:] == ["thrust_to_weight", "camera_image_size", "camera_focal_length", "camera_principal_point"]
+    assert ex.parameter_numbers()["camera_width_px"] == 480
     plt.close(motor_layout_figure(P))
 
 

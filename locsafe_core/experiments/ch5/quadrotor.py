@@ -24,6 +24,7 @@ import numpy as np
 from ...plotting import quadrotor as quad_plots
 from ...repro.budgets import BudgetTable
 from ...sim import quaternion as quat
+from ...sim.camera import D435_LIKE, CameraIntrinsics
 from ...sim.quadrotor import (ATTITUDE, FLIGHTMARE_QUADROTOR, MOTOR_SPEED, POSITION, VELOCITY, Quadrotor,
                               QuadrotorParams, hover_state, state_derivative)
 
@@ -60,22 +61,37 @@ DRIFT = BudgetTable(
 )
 
 
-def parameter_table(params: QuadrotorParams = FLIGHTMARE_QUADROTOR) -> list[dict[str, Any]]:
+#: Where the downward camera's intrinsics come from (the thesis states none).
+CAMERA_SOURCE = "ours: a RealSense D435 colour stream (fx about 615 px at 640 x 480) scaled to 480 x 360"
+
+
+def parameter_table(params: QuadrotorParams = FLIGHTMARE_QUADROTOR,
+                    camera: CameraIntrinsics = D435_LIKE) -> list[dict[str, Any]]:
     """Rows ``parameter, symbol, value, unit, source``: the constants of Eq 5.1-5.5
-    and, marked "derived", the hover speed, hover thrust and thrust-to-weight they imply."""
+    and, marked "derived", the hover speed, hover thrust and thrust-to-weight they
+    imply; then the downward camera's intrinsics (:mod:`locsafe_core.sim.camera`),
+    the other half of the thesis's Fig 5.12."""
     rows = params.table()
     derived = [
         ("hover_motor_speed", "Omega_hover", f"{params.hover_motor_speed:.4g}", "rad/s", "derived: sqrt(m g / (4 c_l))"),
         ("hover_thrust_per_rotor", "m g / 4", f"{params.weight / 4:.4g}", "N", "derived"),
         ("thrust_to_weight", "4 c_l Omega_max^2 / (m g)", f"{params.thrust_to_weight:.3g}", "-", "derived"),
     ]
-    rows += [dict(zip(("parameter", "symbol", "value", "unit", "source"), row)) for row in derived]
+    intrinsics = [
+        ("camera_image_size", "W x H", f"{camera.width} x {camera.height}", "px", "thesis Section 5.3.2"),
+        ("camera_focal_length", "f_x, f_y", f"{camera.fx:.6g}, {camera.fy:.6g}", "px", CAMERA_SOURCE),
+        ("camera_principal_point", "c_x, c_y", f"{camera.cx:.6g}, {camera.cy:.6g}", "px", "ours: the image centre"),
+    ]
+    rows += [dict(zip(("parameter", "symbol", "value", "unit", "source"), row)) for row in derived + intrinsics]
     return rows
 
 
-def parameter_numbers(params: QuadrotorParams = FLIGHTMARE_QUADROTOR) -> dict[str, float]:
+def parameter_numbers(params: QuadrotorParams = FLIGHTMARE_QUADROTOR,
+                      camera: CameraIntrinsics = D435_LIKE) -> dict[str, float]:
     """The table's numbers as plain floats, for the figure record."""
-    return {"mass_kg": params.mass, "arm_length_m": params.arm_length,
+    return {"camera_width_px": camera.width, "camera_height_px": camera.height, "camera_fx_px": camera.fx,
+            "camera_fy_px": camera.fy, "camera_cx_px": camera.cx, "camera_cy_px": camera.cy,
+            "mass_kg": params.mass, "arm_length_m": params.arm_length,
             "inertia_kg_m2": list(params.inertia), "thrust_coefficient": params.thrust_coefficient,
             "torque_coefficient": params.torque_coefficient, "motor_time_constant_s": params.motor_time_constant,
             "motor_speed_min": params.motor_speed_min, "motor_speed_max": params.motor_speed_max,
