@@ -39,15 +39,28 @@ def test_committed_artifacts_are_current():
         assert path.name == digest[:12], f"{path} is stale: the paper config changed since it was trained"
 
 
+@pytest.fixture(scope="module")
+def live_evaluations(tmp_path_factory):
+    """Every committed agent re-evaluated live on the test tasks it recorded its
+    rate on, all side by side in worker processes (an empty cache: nothing is
+    read back)."""
+    jobs = []
+    for path in ARTIFACTS:
+        art = Artifact.load(path)
+        cfg = _paper_config(art)  # the task it was scored on: its agent's, thesis protocol
+        assert art.metrics["test_seed_base"] == tasks.TEST_SEED_BASE
+        network = training.load_network(art.state, cfg.hidden)
+        jobs.append(evaluation.job(evaluation.greedy(network), cfg.env, tasks.test_seeds(art.metrics["eval_tasks"]),
+                                   search=getattr(cfg, "search", None)))
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("LOCSAFE_CACHE_DIR", str(tmp_path_factory.mktemp("live-evaluation-cache")))
+        return dict(zip(ARTIFACTS, evaluation.evaluate_many(jobs, desc=None)))
+
+
 @pytest.mark.parametrize("path", ARTIFACTS, ids=lambda p: f"{p.parent.name}/{p.name}")
-def test_reevaluation_reproduces_recorded_success_rate(path):
+def test_reevaluation_reproduces_recorded_success_rate(path, live_evaluations):
     art = Artifact.load(path)
-    cfg = _paper_config(art)  # the task it was scored on: its agent's, thesis protocol
-    network = training.load_network(art.state, cfg.hidden)
-    n_tasks = art.metrics["eval_tasks"]
-    assert art.metrics["test_seed_base"] == tasks.TEST_SEED_BASE
-    live = evaluation.evaluate(evaluation.greedy(network), cfg.env, tasks.test_seeds(n_tasks),
-                               search=getattr(cfg, "search", None))
+    live = live_evaluations[path]
     assert_matches_recorded(live.outcomes == "success", art.metrics["final_success_rate"], art.provenance,
                             what=f"{path.parent.name}/{path.name}")
 
