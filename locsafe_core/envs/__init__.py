@@ -14,3 +14,10 @@ if "locsafe/OutdoorNav-v0" not in gym.registry:
     gym.register(id="locsafe/OutdoorNav-v0", entry_point="locsafe_core.envs.outdoor_nav:OutdoorNavEnv")
 
 __all__ = ["OutdoorNavConfig", "OutdoorNavEnv", "SearchWaypoint", "SearchWaypointConfig"]
+
+from .drone_nav import DroneNavConfig, DroneNavEnv
+
+if "locsafe/DroneNav-v0" not in gym.registry:
+    gym.register(id="locsafe/DroneNav-v0", entry_point="locsafe_core.envs.drone_nav:DroneNavEnv")
+
+__all__ += ["DroneNavConfig", "DroneNavEnv"]
