@@ -131,3 +131,26 @@ def test_rgb_array_frame(grass):
     frame = env.render()
     assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
     assert DroneNavEnv().render() is None
+
+
+def test_same_seed_same_episode():
+    def run(seed):
+        env = DroneNavEnv()
+        obs, info = env.reset(seed=seed)
+        out = [obs["goal"], obs["image"], info["start"]]
+        for a in (0, 2):
+            obs, _, te, tr, _ = env.step(a)
+            out += [obs["goal"], obs["image"]]
+            if te or tr:
+                break
+        return out
+
+    for a, b in zip(run(7), run(7)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_benchmark_runs():
+    from locsafe_core.benchmarks import drone_nav
+    rows = drone_nav.rows(repeats=1)
+    assert rows[0]["ratio_vs_reference"] == 1.0
+    assert all(r["median_ms"] > 0 for r in rows) and any("steps_per_s" in r for r in rows)
