@@ -10,7 +10,8 @@ move the downward camera (:data:`~locsafe_core.experiments.ch5.perception.VO_CAM
 240 x 180) films the terrain at ``vo_rate`` frames per second and visual
 odometry (:class:`~locsafe_core.slam.visual_odometry.VisualOdometry`, started
 from the known start pose) tracks every frame; the move's last instant is
-always filmed.
+always filmed. VO runs with the library's :class:`~locsafe_core.slam.visual_odometry.VOConfig`
+defaults (``min_inliers`` 15, ``min_features`` 30).
 
 Observation (Section 5.3.2, ``s = [p_g, O_img]``), a ``Dict``:
 
@@ -24,7 +25,12 @@ Observation (Section 5.3.2, ``s = [p_g, O_img]``), a ``Dict``:
 
 Reward (Eq 5.12) ``R = R_s + R_G + R_VO``, every distance from the VO estimate:
 ``R_s = alpha (d_{t-1} - d_t)`` (Eq 5.13); ``R_G = r_goal`` if ``d_t <= d_g``
-(Eq 5.14); ``R_VO = r_vo`` if VO failed on any frame of the move (Eq 5.15).
+(Eq 5.14); ``R_VO = r_vo`` if VO failed during the move (Eq 5.15): ``vo_lost_frames``
+frames in a row failed VO's test (ours 2, 0.2 s at 10 fps), or the move's last
+frame did. A lone failed frame is bridged by VO (it keeps its reference
+frame, so the estimate does not suffer) and is only counted, in
+``info["vo_failed_frames"]``: at 3 m a roof now and then gives one frame with
+fewer ORB keypoints than VO's ``min_features``.
 On a VO failure the estimate is stale, so ``R_G`` is not awarded. The terms are
 in ``info["reward_terms"]``.
 
@@ -95,6 +101,7 @@ class DroneNavConfig:
     goal_radius: float = 1.0          # d_g of Eq 5.14 (m), ours
     r_goal: float = 10.0              # Eq 5.14
     r_vo: float = -10.0               # Eq 5.15
+    vo_lost_frames: int = 2           # failed frames in a row that count as "VO failed", ours
     max_steps: int = 40               # high-level moves before truncation, ours
     goal_distance: tuple[float, float] = (5.0, 15.0)   # start-goal distance range (m), ours
     clearance: float = 1.5            # m of textured ground round the start and the goal, ours
@@ -110,8 +117,10 @@ class DroneNavConfig:
                              f"range), got {self.altitude!r}")
         if not (isinstance(self.r_vo, (int, float)) and math.isfinite(self.r_vo) and self.r_vo < 0):
             raise ValueError(f"DroneNavConfig.r_vo must be a finite negative number, got {self.r_vo!r}")
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) or self.max_steps < 1:
-            raise ValueError(f"DroneNavConfig.max_steps must be an integer >= 1, got {self.max_steps!r}")
+        for name in ("max_steps", "vo_lost_frames"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"DroneNavConfig.{name} must be an integer >= 1, got {value!r}")
         if len(self.terrain_size) != 2:
             raise ValueError(f"DroneNavConfig.terrain_size must be (x, y) metres, got {self.terrain_size!r}")
         for v in self.terrain_size:
@@ -224,14 +233,21 @@ class DroneNavEnv(gym.Env):
         return self._vo.world_T_camera[:3, 3]
 
     def _film(self, states: np.ndarray, times: np.ndarray) -> tuple[bool, np.ndarray]:
-        """Render and track each state at its time: ``(vo_failed, labels of the last frame)``."""
-        failed, labels = False, None
+        """Render and track each state at its time: ``(vo_failed, labels of the last frame)``.
+
+        VO failed (Eq 5.15) if ``vo_lost_frames`` frames in a row failed, or the last one
+        did (the move ends with VO lost). A lone failed frame mid-move is bridged by VO
+        (its reference frame is kept, the estimate is unaffected) and is only counted in
+        ``self._failed_frames``."""
+        lost, labels, step = False, None, None
         for s, t in zip(states, times):
             frame = self._camera.render(self.terrain, camera_pose(s), float(t))
-            failed |= self._vo.step(frame.rgb, frame.depth).vo_failed
+            step = self._vo.step(frame.rgb, frame.depth)
+            self._failed_frames += step.vo_failed
+            lost |= step.failures_in_row >= self.config.vo_lost_frames
             labels = frame.labels
             self._est_path.append(self.estimated_position[:2])
-        return failed, labels
+        return lost or step.vo_failed, labels
 
     def _observation(self) -> dict[str, np.ndarray]:
         high = self.observation_space["goal"].high
@@ -245,6 +261,7 @@ class DroneNavEnv(gym.Env):
                 "true_goal_distance": float(np.linalg.norm(self.goal - true[:2])),
                 "estimated_goal_distance": self._distance,
                 "vo_error": float(np.linalg.norm(est - true)),
+                "vo_failed_frames": self._failed_frames,
                 "reward_terms": terms or {"progress": 0.0, "goal": 0.0, "vo": 0.0},
                 "outcome": outcome, "is_success": outcome == "success",
                 "terrain": self.terrain.name, "start": self.start.copy(), "goal": self.goal.copy(),
@@ -274,7 +291,7 @@ class DroneNavEnv(gym.Env):
         offset = _finite_xy(options.get("estimate_offset", (0.0, 0.0)), "estimate_offset")
         self._state = hover_state(self._controller.params, position=(*self.start, c.altitude))
         self._setpoint = np.array([*self.start, c.altitude])
-        self._time, self._steps = 0.0, 0
+        self._time, self._steps, self._failed_frames = 0.0, 0, 0
         pose = camera_pose(self._state)
         self._vo = VisualOdometry(self._camera.intrinsics, self._vo_config)
         self._vo.reset(pose_matrix(pose.rotation, pose.position + np.array([*offset, 0.0])))

@@ -89,7 +89,8 @@ def test_timeout_truncates(grass):
 
 @pytest.mark.parametrize("bad", [{"altitude": 6.0}, {"altitude": -1.0}, {"alpha": math.nan},
                                  {"image_size": (4, 4)}, {"max_steps": 0}, {"goal_distance": (0.5, 3.0)},
-                                 {"goal_distance": (10.0, 5.0)}, {"r_vo": 1.0}, {"vo_rate": 0.0}])
+                                 {"goal_distance": (10.0, 5.0)}, {"r_vo": 1.0}, {"vo_rate": 0.0},
+                                 {"vo_lost_frames": 0}])
 def test_bad_config_values_raise_naming_them(bad):
     name = next(iter(bad))
     with pytest.raises(ValueError, match=name):
