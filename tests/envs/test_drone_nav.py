@@ -24,7 +24,7 @@ def _reset(env, terrain, start, goal, **extra):
 
 
 def test_check_env_and_registration():
-    check_env(DroneNavEnv(render_mode="rgb_array"))
+    check_env(gym.make("locsafe/DroneNav-v0", render_mode="rgb_array").unwrapped)
     env = gym.make("locsafe/DroneNav-v0")
     obs, info = env.reset(seed=1)
     assert obs["image"].shape == (1, 48, 64) and obs["image"].dtype == np.uint8
@@ -131,7 +131,8 @@ def test_rgb_array_frame(grass):
     env.step(0)
     frame = env.render()
     assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
-    assert DroneNavEnv().render() is None
+    with pytest.warns(UserWarning, match="render_mode=None"):
+        assert DroneNavEnv().render() is None
 
 
 def test_same_seed_same_episode():
