@@ -6,8 +6,8 @@ move commanded it (a lattice of set-points from the start, so the controller's
 arrival error does not accumulate), and Chapter 5a's cascaded PID flies the
 quadrotor there on the 2 ms dynamics (:func:`~locsafe_core.control.waypoints.fly_waypoints`,
 on the true state: the low level is not what this task tests). During the
-move the downward camera (:data:`~locsafe_core.experiments.ch5.perception.VO_CAMERA`,
-240 x 180) films the terrain at ``vo_rate`` frames per second and visual
+move the downward camera (the D435-like intrinsics of :mod:`locsafe_core.sim.camera`
+at its 240 x 180 policy size, as the Chapter 5b page flies it) films the terrain at ``vo_rate`` frames per second and visual
 odometry (:class:`~locsafe_core.slam.visual_odometry.VisualOdometry`, started
 from the known start pose) tracks every frame; the move's last instant is
 always filmed. VO runs with the library's :class:`~locsafe_core.slam.visual_odometry.VOConfig`
@@ -64,12 +64,12 @@ import cv2
 import gymnasium as gym
 import numpy as np
 
+from ..config_fields import config_from_dict
 from . import rendering
 from ..control.waypoints import fly_waypoints
-from ..experiments.ch5.controller import make_controller
-from ..experiments.ch5.perception import VO_CAMERA
-from ..sim.camera import camera_pose, policy_image
-from ..sim.quadrotor import POSITION, hover_state
+from ..control.cascaded_pid import CascadedPID
+from ..sim.camera import D435_LIKE, POLICY_SIZE, DownwardCamera, camera_pose, policy_image
+from ..sim.quadrotor import FLIGHTMARE_QUADROTOR, POSITION, Quadrotor, hover_state
 from ..sim.terrain import TEXTURED, TerrainMap, generate_terrain, semantic_rgb
 from ..slam.visual_odometry import VisualOdometry, VOConfig, pose_matrix
 
@@ -139,12 +139,8 @@ class DroneNavConfig:
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> "DroneNavConfig":
-        """A config from ``values``; unknown fields raise, naming them."""
-        known = set(cls.__dataclass_fields__)
-        bad = sorted(set(values) - known)
-        if bad:
-            raise ValueError(f"unknown DroneNavConfig field(s) {bad}; fields are {sorted(known)}")
-        return cls(**values)
+        """A config from ``values``; an unknown field raises, naming it."""
+        return config_from_dict(cls, values)
 
 
 def _finite_xy(value: Any, name: str) -> np.ndarray:
@@ -165,6 +161,10 @@ def _action_index(action: Any) -> int:
     raise ValueError(f"action must be an integer in [0, {len(DIRECTIONS)}) (the 8 compass moves), got {action!r}")
 
 
+#: Integration and control step of the low level, s (Chapter 5a's).
+CONTROL_DT = 0.002
+
+
 class DroneNavEnv(gym.Env):
     """The VO-safe high-level task (module docstring): 8 discrete 1 m moves, a ``Dict``
     observation of the VO-relative goal and the grey semantic image."""
@@ -176,10 +176,7 @@ class DroneNavEnv(gym.Env):
 
     def __init__(self, config: DroneNavConfig | None = None, render_mode: str | None = None,
                  **overrides: Any):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, "
-                             f"got {render_mode!r}")
-        self.render_mode = render_mode
+        self.render_mode = rendering.check_render_mode(render_mode, self.metadata)
         base = asdict(config) if config is not None else {}
         self.config = c = DroneNavConfig.from_dict(base | overrides)
         w, h = c.image_size
@@ -189,8 +186,10 @@ class DroneNavEnv(gym.Env):
             "image": gym.spaces.Box(0, 255, shape=(1, h, w), dtype=np.uint8),
         })
         self.action_space = gym.spaces.Discrete(len(DIRECTIONS))
-        self._sim, self._controller = make_controller()
-        self._camera = VO_CAMERA
+        # Chapter 5a's vehicle at the 2 ms step and its cascaded PID
+        self._sim = Quadrotor(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT)
+        self._controller = CascadedPID(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT)
+        self._camera = DownwardCamera(D435_LIKE.scaled(*POLICY_SIZE))
         self._vo_config = VOConfig()
         self.terrain: TerrainMap | None = None
 
@@ -335,12 +334,8 @@ class DroneNavEnv(gym.Env):
 
     def render(self) -> np.ndarray | None:
         """With ``render_mode="rgb_array"``, the top-down frame ``(H, W, 3)`` uint8; else nothing."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called with render_mode=None; make the env with "
-                            "render_mode='rgb_array' to get frames")
+        if not rendering.wants_frame(self, self.terrain is not None):
             return None
-        if self.terrain is None:
-            raise RuntimeError("call reset() before render()")
         canvas = rendering.Canvas(self.terrain.extent, self.render_width)
         h, w = canvas.image.shape[:2]
         canvas.image[:] = cv2.resize(semantic_rgb(self.terrain.labels)[::-1], (w, h),

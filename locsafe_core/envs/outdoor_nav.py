@@ -46,6 +46,7 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
+from ..config_fields import config_from_dict
 from . import rendering
 from ..sim import landmarks as landmark_sensor
 from ..sim import unicycle
@@ -105,11 +106,8 @@ class OutdoorNavConfig:
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> "OutdoorNavConfig":
-        known = set(cls.__dataclass_fields__)
-        bad = sorted(set(values) - known)
-        if bad:
-            raise ValueError(f"unknown OutdoorNavConfig field(s) {bad}; fields are {sorted(known)}")
-        return cls(**values)
+        """A config from ``values``; an unknown field raises, naming it."""
+        return config_from_dict(cls, values)
 
 
 def sector_observation(measurements: np.ndarray, n_sectors: int, max_range: float) -> np.ndarray:
@@ -165,10 +163,7 @@ class OutdoorNavEnv(gym.Env):
 
     def __init__(self, config: OutdoorNavConfig | None = None, render_mode: str | None = None,
                  **overrides: Any):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, "
-                             f"got {render_mode!r}")
-        self.render_mode = render_mode
+        self.render_mode = rendering.check_render_mode(render_mode, self.metadata)
         base = asdict(config) if config is not None else {}
         self.config = OutdoorNavConfig.from_dict(base | overrides)
         c = self.config
@@ -255,12 +250,8 @@ class OutdoorNavEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         """With ``render_mode="rgb_array"``, the current top-down view; with
         ``None`` (gymnasium's convention) nothing."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called with render_mode=None; make the env with "
-                            "render_mode='rgb_array' to get frames")
+        if not rendering.wants_frame(self, self.world is not None):
             return None
-        if self.world is None:
-            raise RuntimeError("call reset() before render()")
         return self._frame()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

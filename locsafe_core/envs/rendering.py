@@ -11,6 +11,7 @@ World coordinates are metres with y up; the image has row 0 at the top.
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 #: The book's colours as RGB (matplotlib's tab:blue, tab:red, tab:green, and
@@ -19,6 +20,26 @@ BLUE, RED, GREEN = (31, 119, 180), (214, 39, 40), (44, 160, 44)
 BLACK, GREY, WHITE = (0, 0, 0), (150, 150, 150), (255, 255, 255)
 OBSTACLE = (158, 197, 232)
 NAVY = (0, 0, 128)
+
+
+def check_render_mode(render_mode: str | None, metadata: dict) -> str | None:
+    """``render_mode`` if it is ``None`` or one of ``metadata["render_modes"]``; else a ``ValueError``."""
+    if render_mode is not None and render_mode not in metadata["render_modes"]:
+        raise ValueError(f"render_mode must be None or one of {metadata['render_modes']}, got {render_mode!r}")
+    return render_mode
+
+
+def wants_frame(env: gym.Env, started: bool) -> bool:
+    """Gymnasium's convention for ``render()``: ``False``, with a warning, when
+    ``env`` was made without a render mode; a ``RuntimeError`` before its first
+    reset (``started`` false); ``True`` otherwise."""
+    if env.render_mode is None:
+        gym.logger.warn("render() called with render_mode=None; make the env with "
+                        "render_mode='rgb_array' to get frames")
+        return False
+    if not started:
+        raise RuntimeError("call reset() before render()")
+    return True
 
 
 def _offsets(radius: float) -> np.ndarray:
