@@ -51,6 +51,7 @@ chapter4:   # chapters/ch4_ugv
 chapter5:   # chapters/ch5_drone
   - {id: fig5.1, kind: diagram, shows: "lake crossing: short path over water vs longer path over textured terrain"}
   - {id: fig5.2, kind: plot, shows: "(a) rendered terrain image (b) its semantic mask, same view"}
+  - {id: ch5.vo_calibration, kind: plot, shows: "not a thesis figure: per terrain class, the distribution of visual odometry's RANSAC inliers per frame on scripted flights, the gap between the classes that must track and those that must fail, and the chosen failure threshold"}
   - {id: fig5.3, kind: diagram, shows: "hierarchical system: camera -> VO + segmentation -> PPO waypoint policy -> cascaded PID -> motors"}
   - {id: fig5.4, kind: diagram, shows: "high-level network: 3 conv + FC shared trunk, critic 2 FC, actor 3 FC, 8 actions"}
   - {id: fig5.5, kind: diagram, shows: "cascaded controller: position PID -> attitude -> body-rate -> mixer"}
