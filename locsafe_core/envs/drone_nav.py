@@ -161,6 +161,35 @@ def _action_index(action: Any) -> int:
     raise ValueError(f"action must be an integer in [0, {len(DIRECTIONS)}) (the 8 compass moves), got {action!r}")
 
 
+def textured_around(terrain: TerrainMap, xy: np.ndarray, clearance: float) -> bool:
+    """Whether all ground within ``clearance`` m of ``xy`` (the centre and two rings of
+    16 points, at ``clearance`` and half of it) is textured (:data:`~locsafe_core.sim.terrain.TEXTURED`)."""
+    angles = np.arange(16) * (math.pi / 8.0)
+    ring = np.column_stack([np.cos(angles), np.sin(angles)])
+    points = np.concatenate([[[0.0, 0.0]], ring * clearance, ring * (0.5 * clearance)]) + xy
+    return bool(np.isin(terrain.label_at(points), [int(t) for t in TEXTURED]).all())
+
+
+def draw_task(rng: np.random.Generator, terrain: TerrainMap, goal_distance: tuple[float, float],
+              clearance: float) -> tuple[np.ndarray, np.ndarray]:
+    """A start and a goal ``(x, y)`` on ``terrain``, ``goal_distance = (low, high)`` m apart
+    (uniform), each over textured ground within ``clearance`` m and at least ``clearance + 1`` m
+    inside the map, so VO can start and the goal can be reached. Shared by every Chapter 5 task."""
+    x0, x1, y0, y1 = terrain.extent
+    m = clearance + 1.0
+    for _ in range(2000):
+        start = rng.uniform((x0 + m, y0 + m), (x1 - m, y1 - m))
+        if not textured_around(terrain, start, clearance):
+            continue
+        d = rng.uniform(*goal_distance)
+        a = rng.uniform(0.0, 2.0 * math.pi)
+        goal = start + d * np.array([math.cos(a), math.sin(a)])
+        if x0 + m <= goal[0] <= x1 - m and y0 + m <= goal[1] <= y1 - m and textured_around(terrain, goal, clearance):
+            return start, goal
+    raise RuntimeError(f"no start and goal {goal_distance} m apart over textured ground found on "
+                       f"terrain {terrain.name!r}")
+
+
 #: Integration and control step of the low level, s (Chapter 5a's).
 CONTROL_DT = 0.002
 
@@ -195,29 +224,9 @@ class DroneNavEnv(gym.Env):
 
     # -- tasks ----------------------------------------------------------------------------
 
-    def _textured_around(self, xy: np.ndarray) -> bool:
-        """Whether all ground within ``clearance`` of ``xy`` (a ring of points and the centre) is textured."""
-        r = self.config.clearance
-        angles = np.arange(16) * (math.pi / 8.0)
-        ring = np.concatenate([[[0.0, 0.0]], np.column_stack([np.cos(angles), np.sin(angles)]) * r,
-                               np.column_stack([np.cos(angles), np.sin(angles)]) * 0.5 * r]) + xy
-        return bool(np.isin(self.terrain.label_at(ring), [int(t) for t in TEXTURED]).all())
-
     def _draw_task(self) -> tuple[np.ndarray, np.ndarray]:
         c = self.config
-        x0, x1, y0, y1 = self.terrain.extent
-        m = c.clearance + 1.0
-        for _ in range(2000):
-            start = self.np_random.uniform((x0 + m, y0 + m), (x1 - m, y1 - m))
-            if not self._textured_around(start):
-                continue
-            d = self.np_random.uniform(*c.goal_distance)
-            a = self.np_random.uniform(0.0, 2.0 * math.pi)
-            goal = start + d * np.array([math.cos(a), math.sin(a)])
-            if x0 + m <= goal[0] <= x1 - m and y0 + m <= goal[1] <= y1 - m and self._textured_around(goal):
-                return start, goal
-        raise RuntimeError(f"no start and goal {c.goal_distance} m apart over textured ground found on "
-                           f"terrain {self.terrain.name!r}")
+        return draw_task(self.np_random, self.terrain, c.goal_distance, c.clearance)
 
     # -- helpers --------------------------------------------------------------------------
 
