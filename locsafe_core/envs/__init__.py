@@ -21,3 +21,4 @@ if "locsafe/DroneNav-v0" not in gym.registry:
     gym.register(id="locsafe/DroneNav-v0", entry_point="locsafe_core.envs.drone_nav:DroneNavEnv")
 
 __all__ += ["DroneNavConfig", "DroneNavEnv"]
+if "locsafe/DroneStateNav-v0" not in gym.registry: gym.register(id="locsafe/DroneStateNav-v0", entry_point="locsafe_core.envs.drone_state:DroneStateEnv")
