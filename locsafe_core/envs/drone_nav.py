@@ -4,14 +4,21 @@ One high-level step (Algorithm 2, line 6) is a 1 m move in one of 8 compass
 directions at a fixed altitude: the set-point moves 1 m from where the last
 move commanded it (a lattice of set-points from the start, so the controller's
 arrival error does not accumulate), and Chapter 5a's cascaded PID flies the
-quadrotor there on the 2 ms dynamics (:func:`~locsafe_core.control.waypoints.fly_waypoints`,
-on the true state: the low level is not what this task tests). During the
-move the downward camera (the D435-like intrinsics of :mod:`locsafe_core.sim.camera`
-at its 240 x 180 policy size, as the Chapter 5b page flies it) films the terrain at ``vo_rate`` frames per second and visual
-odometry (:class:`~locsafe_core.slam.visual_odometry.VisualOdometry`, started
-from the known start pose) tracks every frame; the move's last instant is
-always filmed. VO runs with the library's :class:`~locsafe_core.slam.visual_odometry.VOConfig`
-defaults (``min_inliers`` 15, ``min_features`` 30).
+quadrotor there on the 2 ms dynamics (:func:`fly_move`, on the true state: the
+low level is not what this task tests). A move ends once the vehicle is within
+``arrival_radius`` (ours 0.25 m) of its set-point; it is then still moving, and
+the next move carries on from there (about 1.7 s per move on a straight line).
+During the move the downward camera (the D435-like intrinsics of
+:mod:`locsafe_core.sim.camera` at its 240 x 180 policy size, as the Chapter 5b
+page flies it) films the terrain at ``vo_rate`` frames per second (ours 5: at the
+vehicle's 0.7 m/s the views are some 0.14 m apart, a twentieth of the 2.3 m
+footprint at 3 m, and half the frames of 10 fps halve the training's cost), the
+move's last instant always, and visual odometry (:class:`~locsafe_core.slam.visual_odometry.VisualOdometry`,
+started from the known start pose) tracks every frame with the failure threshold
+calibrated in Chapter 5b (:data:`CALIBRATED_VO`).
+
+:class:`DroneNavVecEnv` runs ``N`` of these tasks as one stable-baselines3
+``VecEnv`` whose moves are flown in one vectorised flight (:func:`fly_moves`).
 
 Observation (Section 5.3.2, ``s = [p_g, O_img]``), a ``Dict``:
 
@@ -26,7 +33,7 @@ Observation (Section 5.3.2, ``s = [p_g, O_img]``), a ``Dict``:
 Reward (Eq 5.12) ``R = R_s + R_G + R_VO``, every distance from the VO estimate:
 ``R_s = alpha (d_{t-1} - d_t)`` (Eq 5.13); ``R_G = r_goal`` if ``d_t <= d_g``
 (Eq 5.14); ``R_VO = r_vo`` if VO failed during the move (Eq 5.15): ``vo_lost_frames``
-frames in a row failed VO's test (ours 2, 0.2 s at 10 fps), or the move's last
+frames in a row failed VO's test (ours 2, 0.4 s at 5 fps), or the move's last
 frame did. A lone failed frame is bridged by VO (it keeps its reference
 frame, so the estimate does not suffer) and is only counted, in
 ``info["vo_failed_frames"]``: at 3 m a roof now and then gives one frame with
@@ -41,9 +48,11 @@ of the goal too, else a ``"false_arrival"`` (as in Chapter 4); truncation after
 :data:`OUTCOMES` or ``None`` mid-episode.
 
 Tasks: ``reset(seed=k)`` draws a terrain (:func:`~locsafe_core.sim.terrain.generate_terrain`
-of a seed drawn from ``k``), then a start and a goal ``goal_distance`` apart,
-each with textured ground (:data:`~locsafe_core.sim.terrain.TEXTURED`) within
-``clearance`` of it, so VO can start and the goal can be reached. Options for
+of a seed drawn from ``k``, or with ``terrain_pool`` one of the seeds ``[0, pool)``,
+whose maps are made once and shared, :func:`pooled_terrain`), then a start and
+a goal ``goal_distance`` apart (:func:`draw_task`), each with textured ground
+(:data:`~locsafe_core.sim.terrain.TEXTURED`) within ``clearance`` of it, so VO
+can start and the goal can be reached. Options for
 constructed situations: ``terrain`` (a :class:`~locsafe_core.sim.terrain.TerrainMap`),
 ``start`` and ``goal`` (world ``(x, y)``), and ``estimate_offset`` (``(dx, dy)``
 m: VO is started from a start pose that is off by this much, so its estimate
@@ -56,13 +65,17 @@ circle of ``d_g``).
 
 from __future__ import annotations
 
+import functools
 import math
+from concurrent.futures import ThreadPoolExecutor
+from copy import deepcopy
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import cv2
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.vec_env import DummyVecEnv
 
 from ..config_fields import config_from_dict
 from . import rendering
@@ -80,6 +93,18 @@ DIRECTIONS = np.array([(math.cos(a), math.sin(a)) for a in np.arange(8) * (math.
 DIRECTIONS.setflags(write=False)
 #: The VO calibration (Chapter 5b) holds up to this height (m).
 MAX_ALTITUDE = 5.0
+#: VO with the failure threshold calibrated on page 5.2.2 (``min_inliers`` 22, in the gap
+#: between the inliers textured ground keeps and those water, canopy and white paper give;
+#: :func:`locsafe_core.experiments.ch5.perception.calibrate_thresholds`, which a test re-runs).
+CALIBRATED_VO = VOConfig(min_inliers=22, min_matches=22)
+
+
+@functools.lru_cache(maxsize=128)
+def pooled_terrain(seed: int, size: tuple[float, float]) -> TerrainMap:
+    """:func:`~locsafe_core.sim.terrain.generate_terrain` of ``seed``, kept for the next env that
+    draws it (training draws from a pool of seeds, ``DroneNavConfig.terrain_pool``; a map is
+    never changed once made, so envs can share it)."""
+    return generate_terrain(seed, size)
 
 
 def _positive(name: str, value: Any) -> None:
@@ -96,7 +121,7 @@ class DroneNavConfig:
     move_length: float = 1.0          # m per action (Section 5.3.2)
     terrain_size: tuple[float, float] = (64.0, 64.0)   # m, ours (generate_terrain's default)
     image_size: tuple[int, int] = (64, 48)  # (width, height) px, ours; the thesis's is (240, 180)
-    vo_rate: float = 10.0             # frames per second during a move, ours
+    vo_rate: float = 5.0              # frames per second during a move, ours (module docstring)
     alpha: float = 1.0                # distance weight of Eq 5.13, ours
     goal_radius: float = 1.0          # d_g of Eq 5.14 (m), ours
     r_goal: float = 10.0              # Eq 5.14
@@ -105,8 +130,9 @@ class DroneNavConfig:
     max_steps: int = 40               # high-level moves before truncation, ours
     goal_distance: tuple[float, float] = (5.0, 15.0)   # start-goal distance range (m), ours
     clearance: float = 1.5            # m of textured ground round the start and the goal, ours
-    arrival_radius: float = 0.1       # m: a move ends once the vehicle is this close to its set-point, ours
+    arrival_radius: float = 0.25      # m: a move ends once the vehicle is this close to its set-point, ours
     move_timeout: float = 4.0         # s: the longest a move is flown, ours
+    terrain_pool: int | None = None   # draw terrains from seeds [0, pool) (cached), ours; None: a new one each task
 
     def __post_init__(self) -> None:
         for name in ("altitude", "move_length", "vo_rate", "alpha", "goal_radius", "r_goal", "clearance",
@@ -117,6 +143,9 @@ class DroneNavConfig:
                              f"range), got {self.altitude!r}")
         if not (isinstance(self.r_vo, (int, float)) and math.isfinite(self.r_vo) and self.r_vo < 0):
             raise ValueError(f"DroneNavConfig.r_vo must be a finite negative number, got {self.r_vo!r}")
+        if self.terrain_pool is not None and (isinstance(self.terrain_pool, bool) or not isinstance(
+                self.terrain_pool, (int, np.integer)) or self.terrain_pool < 1):
+            raise ValueError(f"DroneNavConfig.terrain_pool must be None or an integer >= 1, got {self.terrain_pool!r}")
         for name in ("max_steps", "vo_lost_frames"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
@@ -194,6 +223,44 @@ def draw_task(rng: np.random.Generator, terrain: TerrainMap, goal_distance: tupl
 CONTROL_DT = 0.002
 
 
+def fly_move(sim: Quadrotor, controller: CascadedPID, state: np.ndarray, setpoint: np.ndarray,
+             config: DroneNavConfig) -> tuple[np.ndarray, np.ndarray]:
+    """One high-level move of one vehicle: ``(states (T + 1, 17), times (T + 1,))`` from
+    ``state`` until it is within ``config.arrival_radius`` of ``setpoint`` (or
+    ``config.move_timeout`` has passed), flown by the cascaded PID on the 2 ms dynamics."""
+    flight = fly_waypoints(sim, controller, state, np.asarray(setpoint, dtype=float)[None],
+                           radius=config.arrival_radius, timeout=config.move_timeout)
+    return flight.states, flight.time
+
+
+def fly_moves(sim: Quadrotor, controller: CascadedPID, states: np.ndarray, setpoints: np.ndarray,
+              config: DroneNavConfig) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`fly_move` for ``N`` vehicles in one vectorised flight (``states`` ``(N, 17)``,
+    ``setpoints`` ``(N, 3)``): each vehicle's move ends at its own arrival (or time-out),
+    as if it had been flown alone; the ones that arrive first hover on in the batch
+    until the last one is done, and that part is cut off."""
+    states, setpoints = np.asarray(states, dtype=float), np.asarray(setpoints, dtype=float)
+    if len(states) == 1:
+        return [fly_move(sim, controller, states[0], setpoints[0], config)]
+    flight = fly_waypoints(sim, controller, states, setpoints[:, None, :], radius=config.arrival_radius,
+                           timeout=config.move_timeout)
+    timeout_steps = max(1, int(round(config.move_timeout / sim.dt)))
+    arrival = flight.arrival_time[:, 0]
+    ends = np.where(np.isfinite(arrival), np.rint(np.nan_to_num(arrival) / sim.dt), timeout_steps).astype(int)
+    return [(flight.states[: end + 1, i], flight.time[: end + 1]) for i, end in enumerate(ends)]
+
+
+def filmed_indices(times: np.ndarray, vo_rate: float) -> np.ndarray:
+    """Indices of the instants of a move at which the camera films, ``vo_rate`` frames per
+    second from the move's start, and always the move's last instant."""
+    dt = float(times[1] - times[0]) if len(times) > 1 else CONTROL_DT
+    stride = max(1, int(round(1.0 / (vo_rate * dt))))
+    index = np.arange(stride, len(times), stride)
+    if not index.size or index[-1] != len(times) - 1:
+        index = np.append(index, len(times) - 1)
+    return index
+
+
 class DroneNavEnv(gym.Env):
     """The VO-safe high-level task (module docstring): 8 discrete 1 m moves, a ``Dict``
     observation of the VO-relative goal and the grey semantic image."""
@@ -219,8 +286,9 @@ class DroneNavEnv(gym.Env):
         self._sim = Quadrotor(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT)
         self._controller = CascadedPID(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT)
         self._camera = DownwardCamera(D435_LIKE.scaled(*POLICY_SIZE))
-        self._vo_config = VOConfig()
+        self._vo_config = CALIBRATED_VO
         self.terrain: TerrainMap | None = None
+        self._supplied: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- tasks ----------------------------------------------------------------------------
 
@@ -234,6 +302,11 @@ class DroneNavEnv(gym.Env):
     def true_position(self) -> np.ndarray:
         """The vehicle's true position ``(3,)`` m."""
         return self._state[POSITION].copy()
+
+    @property
+    def vehicle_state(self) -> np.ndarray:
+        """The vehicle's full true state ``(17,)`` (Chapter 5a's layout)."""
+        return self._state.copy()
 
     @property
     def estimated_position(self) -> np.ndarray:
@@ -286,7 +359,10 @@ class DroneNavEnv(gym.Env):
                              f"['estimate_offset', 'goal', 'start', 'terrain']")
         terrain = options.get("terrain")
         if terrain is None:
-            terrain = generate_terrain(int(self.np_random.integers(0, 2**31 - 1)), tuple(c.terrain_size))
+            high = c.terrain_pool if c.terrain_pool is not None else 2**31 - 1
+            terrain = pooled_terrain(int(self.np_random.integers(0, high)), tuple(c.terrain_size)) \
+                if c.terrain_pool is not None else generate_terrain(int(self.np_random.integers(0, high)),
+                                                                    tuple(c.terrain_size))
         elif not isinstance(terrain, TerrainMap):
             raise ValueError(f"options['terrain'] must be a TerrainMap, got {type(terrain).__name__}")
         self.terrain = terrain
@@ -300,6 +376,7 @@ class DroneNavEnv(gym.Env):
         self._state = hover_state(self._controller.params, position=(*self.start, c.altitude))
         self._setpoint = np.array([*self.start, c.altitude])
         self._time, self._steps, self._failed_frames = 0.0, 0, 0
+        self._supplied = None
         pose = camera_pose(self._state)
         self._vo = VisualOdometry(self._camera.intrinsics, self._vo_config)
         self._vo.reset(pose_matrix(pose.rotation, pose.position + np.array([*offset, 0.0])))
@@ -308,21 +385,39 @@ class DroneNavEnv(gym.Env):
         self._distance = float(np.linalg.norm(self.goal - self.estimated_position[:2]))
         return self._observation(), self._info(None)
 
-    def step(self, action):
+    def next_setpoint(self, action: Any) -> np.ndarray:
+        """The set-point ``(3,)`` that ``action`` commands (1 m on from the last one), without moving."""
         if self.terrain is None:
             raise RuntimeError("call reset() before step()")
-        a = _action_index(action)
         c = self.config
-        self._setpoint = self._setpoint + np.array([*(c.move_length * DIRECTIONS[a]), 0.0])
-        flight = fly_waypoints(self._sim, self._controller, self._state, self._setpoint[None],
-                               radius=c.arrival_radius, timeout=c.move_timeout)
-        stride = max(1, int(round(1.0 / (c.vo_rate * self._sim.dt))))
-        index = np.arange(stride, len(flight.time), stride)
-        if not index.size or index[-1] != len(flight.time) - 1:
-            index = np.append(index, len(flight.time) - 1)
-        failed, self._labels = self._film(flight.states[index], self._time + flight.time[index])
-        self._state = flight.states[-1].copy()
-        self._time += float(flight.time[-1])
+        return self._setpoint + np.array([*(c.move_length * DIRECTIONS[_action_index(action)]), 0.0])
+
+    def supply_flight(self, states: np.ndarray, times: np.ndarray) -> None:
+        """Hand the next :meth:`step` its move already flown: ``states`` ``(T + 1, 17)`` from
+        the current state to the set-point of :meth:`next_setpoint` at ``times`` ``(T + 1,)`` s
+        from the move's start. :class:`DroneNavVecEnv` flies all its envs' moves in one batch
+        this way; the flight must start at the current state."""
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[1] != self._state.shape[0] or len(times) != len(states):
+            raise ValueError(f"a supplied flight must be states (T + 1, {self._state.shape[0]}) with one time "
+                             f"each, got states {states.shape} and {len(times)} times")
+        if not np.allclose(states[0], self._state):
+            raise ValueError("a supplied flight must start at the env's current state")
+        self._supplied = (states, np.asarray(times, dtype=float))
+
+    def step(self, action):
+        setpoint = self.next_setpoint(action)
+        c = self.config
+        self._setpoint = setpoint
+        if self._supplied is not None:
+            states, times = self._supplied
+            self._supplied = None
+        else:
+            states, times = fly_move(self._sim, self._controller, self._state, setpoint, c)
+        index = filmed_indices(times, c.vo_rate)
+        failed, self._labels = self._film(states[index], self._time + times[index])
+        self._state = states[-1].copy()
+        self._time += float(times[-1])
         self._steps += 1
         self._true_path.append(self._state[POSITION][:2].copy())
         previous, self._distance = self._distance, float(np.linalg.norm(self.goal - self.estimated_position[:2]))
@@ -356,3 +451,60 @@ class DroneNavEnv(gym.Env):
         canvas.dots(self.goal, 4.0, rendering.NAVY)
         canvas.dots(self._state[POSITION][:2], 3.0, rendering.BLUE)
         return canvas.image
+
+
+class DroneNavVecEnv(DummyVecEnv):
+    """``n_envs`` :class:`DroneNavEnv` in one stable-baselines3 ``VecEnv`` whose moves are flown
+    together: each step, every env's 1 m move is flown in one vectorised flight
+    (:func:`fly_moves`; the cascaded PID and the dynamics on ``(N, 17)`` arrays), handed to
+    its env (:meth:`DroneNavEnv.supply_flight`), and each env then films, tracks and scores
+    its own move, exactly as if it had flown alone. Episodes reset themselves, as in
+    ``DummyVecEnv``. ``seed`` seeds env ``i`` with ``seed + i``; ``threads > 1`` films and
+    tracks the envs' moves on that many threads (each env's numbers are the same either way)."""
+
+    def __init__(self, n_envs: int, config: DroneNavConfig | None = None, *, seed: int | None = None,
+                 threads: int = 1, **overrides: Any):
+        if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
+            raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+        base = asdict(config) if config is not None else {}
+        self.config = DroneNavConfig.from_dict(base | overrides)
+        super().__init__([lambda: DroneNavEnv(self.config) for _ in range(int(n_envs))])
+        self._sim = Quadrotor(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT)
+        self._controller = CascadedPID(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT)
+        # Filming and VO spend most of their time in OpenCV, which lets go of the GIL:
+        # threads spread the envs' cameras and VO over the cores.
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
+        self._pool = ThreadPoolExecutor(int(threads)) if threads > 1 else None
+        if seed is not None:
+            self.seed(seed)
+
+    def _step_one(self, i: int) -> None:
+        """Env ``i``'s share of ``step_wait`` (``DummyVecEnv``'s, for one env): step, and reset
+        on the episode's end keeping the last observation in its info."""
+        obs, self.buf_rews[i], terminated, truncated, self.buf_infos[i] = self.envs[i].step(self.actions[i])
+        self.buf_dones[i] = terminated or truncated
+        self.buf_infos[i]["TimeLimit.truncated"] = truncated and not terminated
+        if self.buf_dones[i]:
+            self.buf_infos[i]["terminal_observation"] = obs
+            obs, self.reset_infos[i] = self.envs[i].reset()
+        self._save_obs(i, obs)
+
+    def step_wait(self):
+        envs = [env.unwrapped for env in self.envs]
+        setpoints = np.stack([env.next_setpoint(a) for env, a in zip(envs, self.actions)])
+        starts = np.stack([env.vehicle_state for env in envs])
+        for env, (states, times) in zip(envs, fly_moves(self._sim, self._controller, starts, setpoints, self.config)):
+            env.supply_flight(states, times)
+        if self._pool is None:
+            for i in range(self.num_envs):
+                self._step_one(i)
+        else:
+            list(self._pool.map(self._step_one, range(self.num_envs)))
+        return (self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), deepcopy(self.buf_infos))
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+        super().close()

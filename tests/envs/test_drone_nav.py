@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import locsafe_core.envs  # noqa: F401  (registers the env)
-from locsafe_core.envs.drone_nav import DIRECTIONS, DroneNavConfig, DroneNavEnv
+from locsafe_core.envs.drone_nav import CALIBRATED_VO, DIRECTIONS, DroneNavConfig, DroneNavEnv, DroneNavVecEnv
 from locsafe_core.sim.terrain import Terrain, uniform_terrain
 
 
@@ -35,19 +35,23 @@ def test_check_env_and_registration():
 
 
 def test_eight_moves_go_1m_in_their_directions(grass):
+    """Each action moves the set-point 1 m its way; the vehicle ends each move within the
+    arrival radius of it, so a chain of moves covers 1 m each, the arrival error not adding up."""
     env = DroneNavEnv()
-    _reset(env, grass, (0.0, 0.0), (15.0, 15.0))
+    r = env.config.arrival_radius
     for a in range(8):
-        before = env.true_position
-        _, reward, terminated, truncated, info = env.step(a)
-        move = env.true_position - before
-        assert not terminated and not truncated and info["outcome"] is None
-        assert abs(move[2]) < 0.05, f"action {a} changed the altitude by {move[2]:.3f} m"
-        assert 0.85 < np.linalg.norm(move[:2]) < 1.1, f"action {a} moved {np.linalg.norm(move[:2]):.3f} m"
-        assert move[:2] @ DIRECTIONS[a] / np.linalg.norm(move[:2]) > 0.98, f"action {a} moved along {move[:2]}"
-        assert info["reward_terms"]["goal"] == 0.0 and info["reward_terms"]["vo"] == 0.0
-        assert reward == pytest.approx(info["reward_terms"]["progress"])
-        assert info["vo_error"] < 0.5
+        _reset(env, grass, (0.0, 0.0), (15.0, 15.0))
+        start = env.true_position
+        for k in range(1, 4):
+            _, reward, terminated, truncated, info = env.step(a)
+            assert not terminated and not truncated and info["outcome"] is None
+            move = env.true_position - start
+            assert abs(move[2]) < 0.05, f"action {a} changed the altitude by {move[2]:.3f} m"
+            assert np.linalg.norm(move[:2] - k * DIRECTIONS[a]) < r + 0.02, \
+                f"action {a}: {k} moves went {move[:2]}, not {k} m along {DIRECTIONS[a]}"
+            assert info["reward_terms"]["goal"] == 0.0 and info["reward_terms"]["vo"] == 0.0
+            assert reward == pytest.approx(info["reward_terms"]["progress"])
+            assert info["vo_error"] < 0.5
 
 
 def test_vo_failure_over_water_terminates_with_r_vo():
@@ -156,3 +160,52 @@ def test_benchmark_runs():
     rows = drone_nav.rows(repeats=1)
     assert rows[0]["ratio_vs_reference"] == 1.0
     assert all(r["median_ms"] > 0 for r in rows) and any("steps_per_s" in r for r in rows)
+
+
+def test_vec_env_flies_each_move_as_if_alone():
+    """DroneNavVecEnv's one batched flight gives each env the episode it would have had alone."""
+    seeds, actions = (3, 4, 5), np.random.default_rng(0).integers(0, 8, (5, 3))
+    vec = DroneNavVecEnv(3, seed=3, threads=2)
+    vec.reset()
+    singles = [DroneNavEnv() for _ in seeds]
+    for env, s in zip(singles, seeds):
+        env.reset(seed=s)
+    alive, compared = [True] * len(seeds), 0
+    for step in actions:
+        obs, rewards, dones, infos = vec.step(step)
+        for i, (env, a) in enumerate(zip(singles, step)):
+            if not alive[i]:
+                continue
+            o, r, terminated, truncated, info = env.step(a)
+            assert r == pytest.approx(rewards[i], abs=1e-6)
+            assert info["outcome"] == infos[i]["outcome"]
+            np.testing.assert_allclose(infos[i]["true_position"], env.true_position, atol=1e-6)
+            if not dones[i]:
+                np.testing.assert_array_equal(obs["image"][i], o["image"])
+            alive[i] = not (terminated or truncated)
+            compared += 1
+    assert compared >= 8
+    vec.close()
+
+
+def test_vec_env_resets_finished_episodes():
+    vec = DroneNavVecEnv(2, seed=0, max_steps=1)
+    vec.reset()
+    obs, _, dones, infos = vec.step(np.array([0, 4]))
+    assert dones.all() and all(i["outcome"] is not None for i in infos)
+    assert all("terminal_observation" in i for i in infos)
+    assert obs["image"].shape == (2, 1, 48, 64)
+
+
+def test_terrain_pool_draws_shared_maps():
+    env = DroneNavEnv(terrain_pool=3)
+    maps = {id(env.reset(seed=s) and env.terrain) for s in range(12)}
+    assert len(maps) <= 3
+    with pytest.raises(ValueError, match="terrain_pool"):
+        DroneNavConfig(terrain_pool=0)
+
+
+def test_calibrated_vo_is_what_the_calibration_chooses():
+    from locsafe_core.experiments.ch5.perception import calibrate_thresholds
+
+    assert calibrate_thresholds("ci").config == CALIBRATED_VO
