@@ -21,9 +21,11 @@ the minimum rotor speed, ``a = +1`` as far above hover as ``-1`` is below
 (about 1.96 times hover, a thrust-to-weight of 1.96). Ours, chosen for being
 linear: an asymmetric map reaching the motors' full 7.3 thrust-to-weight at
 ``+1`` would have a kink at hover, with 6.5 times the gain above it as below,
-so zero-mean exploration noise around hover would climb on average;
+so zero-mean exploration noise around hover would climb on average.
 Flightmare's quadrotor RL environment likewise centres its normalised thrust
-on hover with one gain both ways. The rotor speed command is
+on hover with one gain both ways, a gain of twice hover (``a = -1`` asks
+for minus hover, which its motors clip); ours ends at the minimum speed, so
+no part of ``[-1, 1]`` is a clipped dead zone. The rotor speed command is
 ``sqrt(f_i / c_l)`` (Eq 5.5), within the motors' ``[150, 2000]`` rad/s, handed
 to :class:`~locsafe_core.sim.quadrotor.Quadrotor`. A finite action outside
 ``[-1, 1]`` is clipped to it; a NaN or infinite one raises ``ValueError``.
@@ -109,12 +111,12 @@ VELOCITY_LIMIT = 50.0
 StateSource = Literal["true", "vo"]
 
 
-def _number(name: str, value: Any) -> bool:
+def _number(value: Any) -> bool:
     return (not isinstance(value, bool) and isinstance(value, (int, float, np.number)) and math.isfinite(value))
 
 
 def _positive(name: str, value: Any) -> None:
-    if not (_number(name, value) and value > 0):
+    if not (_number(value) and value > 0):
         raise ValueError(f"DroneStateConfig.{name} must be a finite positive number, got {value!r}")
 
 
@@ -152,9 +154,9 @@ class DroneStateConfig:
         for name in ("altitude", "clearance", "alpha", "goal_radius", "r_goal", "policy_dt", "max_time",
                      "min_altitude", "vo_rate", "max_tilt"):
             _positive(name, getattr(self, name))
-        if not (_number("r_crash", self.r_crash) and self.r_crash < 0):
+        if not (_number(self.r_crash) and self.r_crash < 0):
             raise ValueError(f"DroneStateConfig.r_crash must be a finite negative number, got {self.r_crash!r}")
-        if not (_number("max_altitude_factor", self.max_altitude_factor) and self.max_altitude_factor > 1):
+        if not (_number(self.max_altitude_factor) and self.max_altitude_factor > 1):
             raise ValueError(f"DroneStateConfig.max_altitude_factor must be a finite number > 1, "
                              f"got {self.max_altitude_factor!r}")
         if not self.min_altitude < self.altitude:
@@ -181,7 +183,7 @@ class DroneStateConfig:
         if self.max_time < self.policy_dt:
             raise ValueError(f"DroneStateConfig.max_time must be at least policy_dt, got {self.max_time!r}")
         gd = self.goal_distance
-        ok = len(gd) == 2 and all(_number("goal_distance", x) for x in gd)
+        ok = len(gd) == 2 and all(_number(x) for x in gd)
         if not (ok and self.goal_radius < gd[0] <= gd[1] < min(self.terrain_size) - 2 * (self.clearance + 1)):
             raise ValueError(f"DroneStateConfig.goal_distance must be (low, high) with goal_radius "
                              f"({self.goal_radius!r}) < low <= high < the terrain's side less the margins "
@@ -364,7 +366,15 @@ def _spaces(config: DroneStateConfig) -> tuple[gym.spaces.Box, gym.spaces.Box, n
 
 class DroneStateEnv(gym.Env):
     """The GT-state-based (``state_source="true"``) or VO-State-based (``"vo"``) task of Section 5.4.1
-    (module docstring): ``[p_g, Theta, omega]`` in, four rotor thrusts out, at 50 Hz."""
+    (module docstring): ``[p_g, Theta, omega]`` in, four rotor thrusts out, at 50 Hz.
+
+    ``config`` and keyword ``overrides`` give :class:`DroneStateConfig`'s fields; ``vo_config`` the
+    :class:`~locsafe_core.slam.visual_odometry.VOConfig` of ``state_source="vo"`` (default
+    ``VOConfig()``; pass a calibrated one). ``info`` holds the true and believed positions and goal
+    distances, ``vo_error`` (m, the estimate's error at the latest VO frame; 0 with ``"true"``),
+    ``vo_failed_frames``, ``reward_terms`` (``progress``, ``goal``, ``crash``), ``outcome``,
+    ``is_success``, the task (``terrain`` name or ``None``, ``start``, ``goal``), ``steps`` and
+    ``time`` (s)."""
 
     #: One frame per policy step.
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
