@@ -9,6 +9,10 @@ outputs with one environment variable.
   (default ``<repo>/results/cache``, git-ignored).
 - ``LOCSAFE_PAPER_DIR``: committed ``paper`` artifacts
   (default ``<repo>/results/paper``).
+- ``LOCSAFE_CHECKPOINT_DIR``: checkpoints of unfinished ``paper`` trainings
+  (default ``<repo>/results/checkpoints``, committed, so that a run longer than
+  one working session resumes on another machine; a checkpoint is removed when
+  its run finishes). ``smoke``/``ci`` checkpoints stay in the cache.
 """
 
 from __future__ import annotations
@@ -40,3 +44,8 @@ def cache_dir() -> Path:
 def paper_dir() -> Path:
     """Directory of the committed ``paper`` artifacts."""
     return _from_env("LOCSAFE_PAPER_DIR", RESULTS_DIR / "paper")
+
+
+def paper_checkpoint_dir() -> Path:
+    """Directory of the checkpoints of unfinished ``paper`` trainings (committed)."""
+    return _from_env("LOCSAFE_CHECKPOINT_DIR", RESULTS_DIR / "checkpoints")

@@ -12,6 +12,7 @@ def isolated_outputs(tmp_path, monkeypatch):
     monkeypatch.setenv("LOCSAFE_OUTPUT_DIR", str(tmp_path / "generated"))
     monkeypatch.setenv("LOCSAFE_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv("LOCSAFE_PAPER_DIR", str(tmp_path / "paper"))
+    monkeypatch.setenv("LOCSAFE_CHECKPOINT_DIR", str(tmp_path / "checkpoints"))
     monkeypatch.setenv("LOCSAFE_PROGRESS", "0")
     monkeypatch.delenv("LOCSAFE_TRAIN_PAPER", raising=False)
     return tmp_path

@@ -54,16 +54,17 @@ class TrainContext:
     ``progress(total, desc)`` returns a tqdm bar (silent when
     ``LOCSAFE_PROGRESS=0``). ``load_checkpoint()`` returns the last state given
     to ``save_checkpoint(state)`` by an interrupted run of the same config, or
-    ``None``; checkpoints are written atomically.
+    ``None``; checkpoints are written atomically. A ``paper`` run's checkpoints
+    go where they are committed (:func:`locsafe_core.paths.paper_checkpoint_dir`),
+    so it can resume in a later session.
     """
 
     def __init__(self, experiment: "Experiment", budget: Budget, config_hash: str):
         self.experiment = experiment
         self.budget = budget
         self.config_hash = config_hash
-        self.checkpoint_path = (
-            paths.cache_dir() / "checkpoints" / f"{experiment.name}-{config_hash[:12]}.pt"
-        )
+        root = paths.paper_checkpoint_dir() if budget is Budget.PAPER else paths.cache_dir() / "checkpoints"
+        self.checkpoint_path = root / f"{experiment.name}-{config_hash[:12]}.pt"
 
     def progress(self, total: int | None = None, desc: str | None = None, **kwargs: Any):
         from tqdm.auto import tqdm

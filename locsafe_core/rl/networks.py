@@ -10,6 +10,9 @@ One builder, :func:`mlp`, and one named module per role:
 - :class:`ActorCritic`: a categorical policy ``pi(a|s; theta)`` and a state
   value ``V(s)`` with separate hidden layers, as used by PPO (Eq 3.28).
 
+The image trunk of the vision policies (Figs 5.4 and 6.8) is a stable-baselines3
+features extractor and lives beside SB3's own in :mod:`locsafe_core.rl.features`.
+
 Layer stacks are plain ``nn.Sequential`` objects (``Linear, act, Linear, ...``)
 so their ``state_dict`` keys (``"0.weight"``, ``"2.bias"``...) are those of
 stable-baselines3's MLPs, and weights can be moved between the two.
