@@ -70,7 +70,7 @@ import math
 from concurrent.futures import ThreadPoolExecutor
 from copy import deepcopy
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Sequence
 
 import cv2
 import gymnasium as gym
@@ -304,6 +304,16 @@ class DroneNavEnv(gym.Env):
         return self._state[POSITION].copy()
 
     @property
+    def true_path(self) -> np.ndarray:
+        """The true position ``(K, 3)`` at each of the episode's ``K`` VO frames (the start's included)."""
+        return np.asarray(self._frame_path).reshape(-1, 3)
+
+    @property
+    def estimated_path(self) -> np.ndarray:
+        """VO's position estimate ``(K, 3)`` at the same frames (for Table 5.1's RMSE)."""
+        return np.asarray(self._est_path).reshape(-1, 3)
+
+    @property
     def vehicle_state(self) -> np.ndarray:
         """The vehicle's full true state ``(17,)`` (Chapter 5a's layout)."""
         return self._state.copy()
@@ -327,7 +337,8 @@ class DroneNavEnv(gym.Env):
             self._failed_frames += step.vo_failed
             lost |= step.failures_in_row >= self.config.vo_lost_frames
             labels = frame.labels
-            self._est_path.append(self.estimated_position[:2])
+            self._est_path.append(self.estimated_position.copy())
+            self._frame_path.append(s[POSITION].copy())
         return lost or step.vo_failed, labels
 
     def _observation(self) -> dict[str, np.ndarray]:
@@ -380,7 +391,7 @@ class DroneNavEnv(gym.Env):
         pose = camera_pose(self._state)
         self._vo = VisualOdometry(self._camera.intrinsics, self._vo_config)
         self._vo.reset(pose_matrix(pose.rotation, pose.position + np.array([*offset, 0.0])))
-        self._true_path, self._est_path = [self.start.copy()], []
+        self._move_path, self._est_path, self._frame_path = [self.start.copy()], [], []
         _, self._labels = self._film(self._state[None], np.array([0.0]))
         self._distance = float(np.linalg.norm(self.goal - self.estimated_position[:2]))
         return self._observation(), self._info(None)
@@ -419,7 +430,7 @@ class DroneNavEnv(gym.Env):
         self._state = states[-1].copy()
         self._time += float(times[-1])
         self._steps += 1
-        self._true_path.append(self._state[POSITION][:2].copy())
+        self._move_path.append(self._state[POSITION][:2].copy())
         previous, self._distance = self._distance, float(np.linalg.norm(self.goal - self.estimated_position[:2]))
         terms = {"progress": c.alpha * (previous - self._distance), "goal": 0.0, "vo": 0.0}
         outcome = None
@@ -445,12 +456,29 @@ class DroneNavEnv(gym.Env):
         canvas.image[:] = cv2.resize(semantic_rgb(self.terrain.labels)[::-1], (w, h),
                                      interpolation=cv2.INTER_NEAREST)
         canvas.circle(self.goal, self.config.goal_radius, rendering.NAVY)
-        canvas.polyline(np.asarray(self._true_path), rendering.BLUE, 2.0)
-        canvas.polyline(np.asarray(self._est_path), rendering.RED, 1.0)
+        canvas.polyline(np.asarray(self._move_path), rendering.BLUE, 2.0)
+        canvas.polyline(self.estimated_path[:, :2], rendering.RED, 1.0)
         canvas.dots(self.start, 4.0, rendering.GREEN)
         canvas.dots(self.goal, 4.0, rendering.NAVY)
         canvas.dots(self._state[POSITION][:2], 3.0, rendering.BLUE)
         return canvas.image
+
+
+def step_together(envs: Sequence["DroneNavEnv"], actions: Sequence[Any], sim: Quadrotor, controller: CascadedPID,
+                  pool: ThreadPoolExecutor | None = None) -> list[tuple]:
+    """Step each of ``envs`` with its action, their moves flown in one vectorised flight
+    (:func:`fly_moves`, :meth:`DroneNavEnv.supply_flight`); each env then films, tracks and
+    scores its own move (on ``pool``'s threads if given). Returns the ``step`` results in order.
+    The envs must share one config (the flight's arrival radius and time-out are its)."""
+    if any(env.config != envs[0].config for env in envs):
+        raise ValueError("step_together flies envs of one DroneNavConfig only")
+    setpoints = np.stack([env.next_setpoint(a) for env, a in zip(envs, actions)])
+    starts = np.stack([env.vehicle_state for env in envs])
+    for env, (states, times) in zip(envs, fly_moves(sim, controller, starts, setpoints, envs[0].config)):
+        env.supply_flight(states, times)
+    if pool is None:
+        return [env.step(a) for env, a in zip(envs, actions)]
+    return list(pool.map(lambda pair: pair[0].step(pair[1]), zip(envs, actions)))
 
 
 class DroneNavVecEnv(DummyVecEnv):
@@ -479,10 +507,10 @@ class DroneNavVecEnv(DummyVecEnv):
         if seed is not None:
             self.seed(seed)
 
-    def _step_one(self, i: int) -> None:
-        """Env ``i``'s share of ``step_wait`` (``DummyVecEnv``'s, for one env): step, and reset
-        on the episode's end keeping the last observation in its info."""
-        obs, self.buf_rews[i], terminated, truncated, self.buf_infos[i] = self.envs[i].step(self.actions[i])
+    def _record(self, i: int, result: tuple) -> None:
+        """Env ``i``'s share of ``DummyVecEnv.step_wait``: keep its step, and reset it at its
+        episode's end keeping the last observation in its info."""
+        obs, self.buf_rews[i], terminated, truncated, self.buf_infos[i] = result
         self.buf_dones[i] = terminated or truncated
         self.buf_infos[i]["TimeLimit.truncated"] = truncated and not terminated
         if self.buf_dones[i]:
@@ -491,16 +519,10 @@ class DroneNavVecEnv(DummyVecEnv):
         self._save_obs(i, obs)
 
     def step_wait(self):
-        envs = [env.unwrapped for env in self.envs]
-        setpoints = np.stack([env.next_setpoint(a) for env, a in zip(envs, self.actions)])
-        starts = np.stack([env.vehicle_state for env in envs])
-        for env, (states, times) in zip(envs, fly_moves(self._sim, self._controller, starts, setpoints, self.config)):
-            env.supply_flight(states, times)
-        if self._pool is None:
-            for i in range(self.num_envs):
-                self._step_one(i)
-        else:
-            list(self._pool.map(self._step_one, range(self.num_envs)))
+        results = step_together([env.unwrapped for env in self.envs], self.actions, self._sim, self._controller,
+                                self._pool)
+        for i, result in enumerate(results):
+            self._record(i, result)
         return (self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), deepcopy(self.buf_infos))
 
     def close(self) -> None:

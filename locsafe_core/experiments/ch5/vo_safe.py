@@ -64,8 +64,8 @@ class VOSafeConfig:
 
 
 VO_SAFE_BUDGETS = BudgetTable(
-    smoke=VOSafeConfig(total_steps=128, n_envs=4, threads=1,
-                       ppo=PPOSettings(n_steps=32, batch_size=64, n_epochs=2)),
+    smoke=VOSafeConfig(total_steps=64, n_envs=4, threads=1, env=DroneNavConfig(terrain_pool=4, max_steps=6),
+                       ppo=PPOSettings(n_steps=16, batch_size=64, n_epochs=2)),
     ci=VOSafeConfig(total_steps=1_024, n_envs=16,
                     ppo=PPOSettings(n_steps=32, batch_size=256, n_epochs=4)),
     paper=VOSafeConfig(),

@@ -1,0 +1,264 @@
+"""Section 5.4.2 and Table 5.1: the three agents on the same held-out tasks.
+
+A task is a terrain, a start and a goal (:func:`held_out_tasks`): terrain seeds
+from :data:`TERRAIN_SEED_BASE` on, never among the training pool's (seeds
+``[0, terrain_pool)``), and start and goal drawn by
+:func:`~locsafe_core.envs.drone_nav.draw_task` as the training tasks are. Every
+agent flies every task:
+
+- **VO-safe** (:func:`fly_vo_safe`): the trained high-level policy's most
+  probable move at each step, in :class:`~locsafe_core.envs.drone_nav.DroneNavEnv`
+  (all tasks side by side, their moves flown in one batch:
+  :func:`~locsafe_core.envs.drone_nav.step_together`);
+- **GT-state-based** and **VO-State-based** (:func:`fly_state_based`): the trained
+  end-to-end policy's mean rotor command in
+  :class:`~locsafe_core.envs.drone_state.DroneStateEnv`, on the true state and on
+  VO's (with the same calibrated VO as the VO-safe task).
+
+Each flight is an :class:`Episode`: its outcome (the Chapter 4 breakdown:
+success, false arrival, VO failure, crash, time-out), and VO's estimated and the
+true position at each VO frame, whose RMSE (:func:`~locsafe_core.slam.visual_odometry.trajectory_rmse`)
+is Table 5.1's second row. VO runs in every flight of VO-safe and VO-State-based;
+the GT-state-based agent does not use it (Table 5.1's "N/A"). Results are cached
+(:mod:`locsafe_core.repro.memo`) under the policy's weights, the tasks, the env
+config and the source of the code that flies them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from ...envs.drone_nav import (CALIBRATED_VO, CONTROL_DT, DroneNavConfig, DroneNavEnv, draw_task,
+                               step_together)
+from ...envs.drone_state import DroneStateConfig, DroneStateEnv
+from ...repro import memo
+from ...repro.budgets import BudgetTable
+from ...sim.terrain import TerrainMap, generate_terrain
+from ...slam.visual_odometry import trajectory_rmse
+
+#: Held-out terrains have seeds from here on (training draws from ``[0, terrain_pool)``).
+TERRAIN_SEED_BASE = 1_000_000
+#: Held-out tasks per budget (the thesis does not give its count; ours).
+EVAL_TASKS = BudgetTable(smoke=3, ci=12, paper=100)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One held-out task: a terrain (by its seed), a start and a goal (world ``(x, y)`` m)."""
+
+    index: int
+    terrain_seed: int
+    start: tuple[float, float]
+    goal: tuple[float, float]
+
+    def terrain(self, size: tuple[float, float] = (64.0, 64.0)) -> TerrainMap:
+        return generate_terrain(self.terrain_seed, size)
+
+    def options(self, size: tuple[float, float] = (64.0, 64.0)) -> dict[str, Any]:
+        """``reset(options=...)`` for either env."""
+        return {"terrain": self.terrain(size), "start": self.start, "goal": self.goal}
+
+
+def held_out_tasks(n: int, config: DroneNavConfig = DroneNavConfig()) -> list[Task]:
+    """The first ``n`` held-out tasks (the same for every agent and every call)."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"the number of held-out tasks must be an integer >= 1, got {n!r}")
+    tasks = []
+    for k in range(int(n)):
+        seed = TERRAIN_SEED_BASE + k
+        terrain = generate_terrain(seed, tuple(config.terrain_size))
+        start, goal = draw_task(np.random.default_rng([seed, 5]), terrain, config.goal_distance, config.clearance)
+        tasks.append(Task(k, seed, (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1]))))
+    return tasks
+
+
+@dataclass
+class Episode:
+    """One flight of one agent on one task."""
+
+    task: int
+    outcome: str
+    steps: int                          # policy steps (moves for VO-safe)
+    flight_time: float                  # s
+    final_true_distance: float          # m, true position to goal at the end
+    true_path: np.ndarray               # (K, 3) true position at each VO frame (GT-state: each step)
+    estimated_path: np.ndarray | None   # (K, 3) VO's estimate at those frames, None without VO
+
+    @property
+    def rmse(self) -> float | None:
+        """RMSE of VO's trajectory (m), ``None`` for a flight without VO."""
+        if self.estimated_path is None or len(self.estimated_path) == 0:
+            return None
+        return float(trajectory_rmse(self.estimated_path, self.true_path))
+
+
+@dataclass
+class AgentResult:
+    """An agent's flights on the held-out tasks."""
+
+    agent: str
+    seed: int
+    episodes: list[Episode] = field(default_factory=list)
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean([e.outcome == "success" for e in self.episodes]))
+
+    def rate(self, outcome: str) -> float:
+        return float(np.mean([e.outcome == outcome for e in self.episodes]))
+
+    def rmse_mean_std(self) -> tuple[float, float] | None:
+        """Mean and standard deviation over tasks of VO's trajectory RMSE (Table 5.1), or ``None``."""
+        values = [e.rmse for e in self.episodes if e.rmse is not None]
+        if not values:
+            return None
+        return float(np.mean(values)), float(np.std(values))
+
+
+def weights_digest(state: dict[str, Any]) -> str:
+    """SHA-256 of a policy's weights (the evaluation cache's name for it)."""
+    h = hashlib.sha256()
+    for name, tensor in sorted(state["policy"].items()):
+        array = tensor.detach().cpu().contiguous().numpy()
+        h.update(f"{name}{tuple(array.shape)}{array.dtype}".encode())
+        h.update(array.tobytes())
+    return h.hexdigest()
+
+
+#: The code a flight runs through (and every library module it imports).
+EVALUATED_CODE = ("experiments.ch5.evaluation", "experiments.ch5.vo_safe", "experiments.ch5.gt_state")
+
+
+def fly_vo_safe(policy, tasks: Sequence[Task], config: DroneNavConfig = DroneNavConfig()) -> list[Episode]:
+    """Fly ``policy`` (an SB3 policy on DroneNav's observation) greedily on every task,
+    all side by side (their moves flown in one batch)."""
+    from ...control.cascaded_pid import CascadedPID
+    from ...sim.quadrotor import FLIGHTMARE_QUADROTOR, Quadrotor
+
+    config = DroneNavConfig.from_dict({**_fields(config), "terrain_pool": None})
+    sim, controller = Quadrotor(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT), CascadedPID(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT)
+    envs = [DroneNavEnv(config) for _ in tasks]
+    obs = [env.reset(seed=t.terrain_seed, options=t.options(tuple(config.terrain_size)))[0]
+           for env, t in zip(envs, tasks)]
+    episodes: dict[int, Episode] = {}
+    active = list(range(len(tasks)))
+    while active:
+        batch = {key: np.stack([obs[i][key] for i in active]) for key in obs[active[0]]}
+        actions, _ = policy.predict(batch, deterministic=True)
+        results = step_together([envs[i] for i in active], [int(a) for a in np.asarray(actions).reshape(-1)],
+                                sim, controller)
+        still = []
+        for i, (o, _r, terminated, truncated, info) in zip(active, results):
+            obs[i] = o
+            if terminated or truncated:
+                env = envs[i]
+                episodes[i] = Episode(tasks[i].index, info["outcome"], info["steps"], float(env._time),
+                                      info["true_goal_distance"], env.true_path, env.estimated_path)
+            else:
+                still.append(i)
+        active = still
+    return [episodes[i] for i in range(len(tasks))]
+
+
+def fly_state_based(policy, tasks: Sequence[Task], state_source: str,
+                    config: DroneStateConfig = DroneStateConfig()) -> list[Episode]:
+    """Fly ``policy`` (an SB3 policy on DroneState's observation, mean action) on every task,
+    on the true state (``"true"``) or on VO's (``"vo"``, the calibrated VO)."""
+    config = DroneStateConfig.from_dict({**_fields(config), "state_source": state_source})
+    env = DroneStateEnv(config, vo_config=CALIBRATED_VO)
+    episodes = []
+    for t in tasks:
+        obs, _ = env.reset(seed=t.terrain_seed, options=t.options(tuple(config.terrain_size)))
+        path = [env.true_position.copy()]
+        while True:
+            action, _ = policy.predict(obs, deterministic=True)
+            obs, _r, terminated, truncated, info = env.step(action)
+            path.append(env.true_position.copy())
+            if terminated or truncated:
+                break
+        with_vo = state_source == "vo"
+        episodes.append(Episode(t.index, info["outcome"], int(info["steps"]), info["steps"] * config.policy_dt,
+                                info["true_goal_distance"], env.true_path if with_vo else np.asarray(path),
+                                env.estimated_path if with_vo else None))
+    return episodes
+
+
+def _fields(config) -> dict[str, Any]:
+    from dataclasses import asdict
+
+    return asdict(config)
+
+
+#: The three agents of Table 5.1, in its column order: name -> (trained experiment, state source).
+AGENTS = {"vo_safe": ("ch5.vo_safe", None), "gt_state_based": ("ch5.gt_state", "true"),
+          "vo_state_based": ("ch5.gt_state", "vo")}
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    """One agent (a trained policy's state and its training config) on the first ``n_tasks`` tasks."""
+
+    agent: str
+    seed: int
+    state: dict
+    config: Any
+    n_tasks: int
+
+
+def _flown(job: EvalJob) -> AgentResult:
+    from . import gt_state, vo_safe
+
+    tasks = held_out_tasks(job.n_tasks)
+    if job.agent == "vo_safe":
+        episodes = fly_vo_safe(vo_safe.load_policy(job.state, job.config), tasks, job.config.env)
+    else:
+        episodes = fly_state_based(gt_state.load_policy(job.state, job.config), tasks, AGENTS[job.agent][1],
+                                   job.config.env)
+    return AgentResult(job.agent, job.seed, episodes)
+
+
+def evaluate(job: EvalJob) -> AgentResult:
+    """``job``'s flights, computed once (cached under the weights, the tasks, the config and the code)."""
+    if job.agent not in AGENTS:
+        raise ValueError(f"unknown agent {job.agent!r}; agents are {sorted(AGENTS)}")
+    key = {"agent": job.agent, "weights": weights_digest(job.state), "config": repr(job.config),
+           "tasks": job.n_tasks, "code": memo.source_digest(EVALUATED_CODE)}
+    return memo.cached("ch5.evaluation", key, lambda: _flown(job))
+
+
+def evaluate_many(jobs: Sequence[EvalJob], desc: str | None = "Table 5.1 flights") -> list[AgentResult]:
+    """:func:`evaluate` of every job, side by side in worker processes."""
+    from ...repro.parallel import map_jobs
+
+    return map_jobs(evaluate, list(jobs), desc=desc)
+
+
+def table_5_1(results: Sequence[AgentResult]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Table 5.1 from every agent's results (one per seed): ``(rows, numbers)``.
+
+    Success rate: the mean over seeds (± their standard deviation); RMSE: mean ± standard
+    deviation over all the agent's flights that ran VO (every seed's tasks pooled). The
+    outcome breakdown of Chapter 4 follows in each row. ``numbers`` is keyed like the
+    registry's ``table5.1`` thesis entry."""
+    rows, numbers = [], {}
+    for agent in AGENTS:
+        mine = [r for r in results if r.agent == agent]
+        if not mine:
+            continue
+        rates = np.array([r.success_rate for r in mine])
+        rmses = [e.rmse for r in mine for e in r.episodes if e.rmse is not None]
+        rmse = (float(np.mean(rmses)), float(np.std(rmses))) if rmses else None
+        outcomes = sorted({e.outcome for r in mine for e in r.episodes})
+        row = {"agent": agent, "seeds": len(mine), "tasks": len(mine[0].episodes),
+               "success_rate": float(rates.mean()), "success_std_over_seeds": float(rates.std()),
+               "rmse_m": None if rmse is None else rmse[0], "rmse_std_m": None if rmse is None else rmse[1]}
+        for outcome in ("success", "false_arrival", "vo_failure", "crash", "timeout"):
+            row[outcome] = float(np.mean([r.rate(outcome) for r in mine]))
+        rows.append(row)
+        numbers[agent] = {"success": row["success_rate"], "rmse_m": None if rmse is None else [rmse[0], rmse[1]]}
+        del outcomes
+    return rows, numbers
