@@ -157,7 +157,7 @@ def test_same_seed_same_episode():
 
 def test_benchmark_runs():
     from locsafe_core.benchmarks import drone_nav
-    rows = drone_nav.rows(repeats=1)
+    rows = drone_nav.rows(repeats=1, vec_envs=2)
     assert rows[0]["ratio_vs_reference"] == 1.0
     assert all(r["median_ms"] > 0 for r in rows) and any("steps_per_s" in r for r in rows)
 

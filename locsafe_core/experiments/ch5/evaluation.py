@@ -63,6 +63,26 @@ class Task:
         return {"terrain": self.terrain(size), "start": self.start, "goal": self.goal}
 
 
+@dataclass(frozen=True)
+class CustomTask:
+    """A task on a given terrain (a hand-made one of Chapter 5b, say: Figs 5.8 and 5.18)."""
+
+    index: int
+    terrain_map: TerrainMap
+    start: tuple[float, float]
+    goal: tuple[float, float]
+
+    @property
+    def terrain_seed(self) -> int:
+        return int(self.terrain_map.seed)
+
+    def terrain(self, size: tuple[float, float] = (64.0, 64.0)) -> TerrainMap:
+        return self.terrain_map
+
+    def options(self, size: tuple[float, float] = (64.0, 64.0)) -> dict[str, Any]:
+        return {"terrain": self.terrain_map, "start": self.start, "goal": self.goal}
+
+
 def held_out_tasks(n: int, config: DroneNavConfig = DroneNavConfig()) -> list[Task]:
     """The first ``n`` held-out tasks (the same for every agent and every call)."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
@@ -133,7 +153,7 @@ def weights_digest(state: dict[str, Any]) -> str:
 EVALUATED_CODE = ("experiments.ch5.evaluation", "experiments.ch5.vo_safe", "experiments.ch5.gt_state")
 
 
-def fly_vo_safe(policy, tasks: Sequence[Task], config: DroneNavConfig = DroneNavConfig()) -> list[Episode]:
+def fly_vo_safe(policy, tasks: Sequence[Task | CustomTask], config: DroneNavConfig = DroneNavConfig()) -> list[Episode]:
     """Fly ``policy`` (an SB3 policy on DroneNav's observation) greedily on every task,
     all side by side (their moves flown in one batch)."""
     from ...control.cascaded_pid import CascadedPID
@@ -164,7 +184,7 @@ def fly_vo_safe(policy, tasks: Sequence[Task], config: DroneNavConfig = DroneNav
     return [episodes[i] for i in range(len(tasks))]
 
 
-def fly_state_based(policy, tasks: Sequence[Task], state_source: str,
+def fly_state_based(policy, tasks: Sequence[Task | CustomTask], state_source: str,
                     config: DroneStateConfig = DroneStateConfig()) -> list[Episode]:
     """Fly ``policy`` (an SB3 policy on DroneState's observation, mean action) on every task,
     on the true state (``"true"``) or on VO's (``"vo"``, the calibrated VO)."""
@@ -262,3 +282,56 @@ def table_5_1(results: Sequence[AgentResult]) -> tuple[list[dict[str, Any]], dic
         numbers[agent] = {"success": row["success_rate"], "rmse_m": None if rmse is None else [rmse[0], rmse[1]]}
         del outcomes
     return rows, numbers
+
+
+#: Training seeds per budget (Table 5.1 is over three at ``paper``).
+SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
+
+
+@dataclass
+class TrainedAgents:
+    """The trained runs of both experiments that the page uses, and the budget they ran at.
+
+    Where ``paper`` is asked for, the seeds with a committed ``paper`` artifact are used;
+    if an experiment has none yet, its ``ci`` runs stand in (``budget`` then says ``ci``
+    for that experiment). Budgets are never mixed within one experiment's seeds."""
+
+    vo_safe: list[Any]
+    gt_state: list[Any]
+
+    @property
+    def budgets(self) -> dict[str, str]:
+        return {"vo_safe": self.vo_safe[0].budget.value, "gt_state": self.gt_state[0].budget.value}
+
+    @property
+    def ran_at(self) -> str:
+        """The lowest budget among the two (what a figure made from both is stamped with)."""
+        order = ["smoke", "ci", "paper"]
+        return min(self.budgets.values(), key=order.index)
+
+    def jobs(self, n_tasks: int) -> list[EvalJob]:
+        """Every agent of Table 5.1 on the first ``n_tasks`` held-out tasks, each seed."""
+        out = [EvalJob("vo_safe", r.config.seed, r.state, r.config, n_tasks) for r in self.vo_safe]
+        for agent in ("gt_state_based", "vo_state_based"):
+            out += [EvalJob(agent, r.config.seed, r.state, r.config, n_tasks) for r in self.gt_state]
+        return out
+
+
+def trained_agents(budget: "str | None" = None) -> TrainedAgents:
+    """Load (or, at ``smoke``/``ci``, train) both experiments' seeds for ``budget``."""
+    from ...repro.budgets import current_budget, parse_budget
+    from ...repro.experiment import train_or_load, train_or_load_many
+    from . import gt_state, vo_safe
+
+    requested = parse_budget(budget) if budget is not None else current_budget()
+    picked = {}
+    for name, experiment in (("vo_safe", vo_safe.VO_SAFE), ("gt_state", gt_state.GT_STATE)):
+        seeds = SEEDS[requested]
+        stored = [s for s in seeds if experiment.is_stored(requested, seed=s)]
+        if requested.value == "paper" and stored:
+            picked[name] = [train_or_load(experiment, requested, seed=s) for s in stored]
+        else:
+            fallback = requested if requested.value != "paper" else parse_budget("ci")
+            picked[name] = train_or_load_many([(experiment, {"seed": s}) for s in SEEDS[fallback]], fallback,
+                                              desc=f"training {name}")
+    return TrainedAgents(picked["vo_safe"], picked["gt_state"])
