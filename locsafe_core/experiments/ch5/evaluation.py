@@ -335,3 +335,17 @@ def trained_agents(budget: "str | None" = None) -> TrainedAgents:
             picked[name] = train_or_load_many([(experiment, {"seed": s}) for s in SEEDS[fallback]], fallback,
                                               desc=f"training {name}")
     return TrainedAgents(picked["vo_safe"], picked["gt_state"])
+
+
+def summary(result: AgentResult) -> dict[str, Any]:
+    """What an artifact records of its agent's held-out flights (and a re-evaluation must give again)."""
+    rmse = result.rmse_mean_std()
+    return {"tasks": len(result.episodes), "success_rate": result.success_rate,
+            "rmse_m": None if rmse is None else list(rmse),
+            "outcomes": {o: result.rate(o) for o in ("success", "false_arrival", "vo_failure", "crash", "timeout")}}
+
+
+def held_out_summary(agents: Sequence[str], state: dict, config: Any, budget) -> dict[str, Any]:
+    """Each of ``agents`` (one trained policy) flown on the budget's held-out tasks, summarised."""
+    n = EVAL_TASKS[budget]
+    return {agent: summary(evaluate(EvalJob(agent, config.seed, state, config, n))) for agent in agents}

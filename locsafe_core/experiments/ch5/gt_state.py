@@ -78,7 +78,11 @@ def train(cfg: GTStateConfig, ctx: TrainContext) -> Artifact:
                                     checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
                                     progress=ctx.progress, desc=f"GT-state PPO (seed {cfg.seed})")
     state = {"policy": {k: v.detach().clone() for k, v in model.policy.state_dict().items()}}
-    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps)},
+    from .evaluation import held_out_summary
+
+    held_out = held_out_summary(("gt_state_based", "vo_state_based"), state, cfg, ctx.budget)
+    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps),
+                                          "held_out": held_out},
                     provenance={"resumed_from_checkpoint": resumed})
 
 

@@ -99,7 +99,11 @@ def train(cfg: VOSafeConfig, ctx: TrainContext) -> Artifact:
                                     progress=ctx.progress, desc=f"VO-safe PPO (seed {cfg.seed})")
     venv.close()
     state = {"policy": {k: v.detach().clone() for k, v in model.policy.state_dict().items()}}
-    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps)},
+    from .evaluation import held_out_summary
+
+    held_out = held_out_summary(("vo_safe",), state, cfg, ctx.budget)
+    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps),
+                                          "held_out": held_out},
                     provenance={"resumed_from_checkpoint": resumed})
 
 
