@@ -121,3 +121,74 @@ def draw_network(module, *, input_label: str = "", output_label: str = "",
     ax.axis("off")
     ax.set_title(f"{type(module).__name__}: {sum(n_params):,} parameters", fontsize=10)
     return fig
+
+
+@dataclass(frozen=True)
+class LayerInfo:
+    """One layer of a traced torch module: its qualified ``name`` (e.g.
+    ``"features_extractor.conv.0"``), ``kind`` (the class name), a short ``detail``
+    (channels, kernel and stride of a convolution; widths of a linear layer), the
+    activation that follows it (``""`` if none), its output shape without the
+    batch axis, and its parameter count."""
+
+    name: str
+    kind: str
+    detail: str
+    activation: str
+    out_shape: tuple[int, ...]
+    params: int
+
+
+def _layer_detail(layer) -> str:
+    from torch import nn
+
+    if isinstance(layer, nn.Conv2d):
+        k, s = layer.kernel_size, layer.stride
+        stride = f"{s[0]}" if s[0] == s[1] else f"{s[0]}×{s[1]}"
+        return f"{layer.in_channels}→{layer.out_channels} ch, kernel {k[0]}×{k[1]}, stride {stride}"
+    if isinstance(layer, nn.Linear):
+        return f"{layer.in_features}→{layer.out_features}"
+    return ""
+
+
+def trace_layers(module, *args, **kwargs) -> list[LayerInfo]:
+    """The layers ``module(*args, **kwargs)`` runs, in the order it runs them, with the
+    output shape each produced on that input (so map sizes are computed, not assumed).
+
+    Every leaf module with parameters, and every ``Flatten``, is a layer; an activation
+    (a module of ``torch.nn.modules.activation``) is attached to the layer before it.
+    A module run twice (a shared trunk) is listed once. The call is made under
+    ``torch.no_grad``; ``args`` should hold a batch of one."""
+    import torch
+    from torch import nn
+
+    names = {id(m): n for n, m in module.named_modules()}
+    rows: list[dict] = []
+    seen: set[int] = set()
+
+    def hook(layer, _inputs, output):
+        if id(layer) in seen:
+            return
+        seen.add(id(layer))
+        if type(layer).__module__ == "torch.nn.modules.activation":
+            if rows and not rows[-1]["activation"]:
+                rows[-1]["activation"] = type(layer).__name__
+            return
+        shape = tuple(output.shape[1:]) if isinstance(output, torch.Tensor) else ()
+        rows.append(dict(name=names.get(id(layer), type(layer).__name__), kind=type(layer).__name__,
+                         detail=_layer_detail(layer), activation="", out_shape=tuple(int(v) for v in shape),
+                         params=int(sum(p.numel() for p in layer.parameters(recurse=False)))))
+
+    leaves = [m for m in module.modules() if not list(m.children())
+              and (list(m.parameters(recurse=False)) or isinstance(m, nn.Flatten)
+                   or type(m).__module__ == "torch.nn.modules.activation")]
+    handles = [m.register_forward_hook(hook) for m in leaves]
+    try:
+        with torch.no_grad():
+            module(*args, **kwargs)
+    finally:
+        for h in handles:
+            h.remove()
+    if not rows:
+        raise ValueError(f"{type(module).__name__} ran no layer with parameters on the given input")
+    return [LayerInfo(**r) for r in rows]
