@@ -101,7 +101,7 @@ def system_figure(env: DroneNavEnv, policy) -> plt.Figure:
               label_offset=(0.9, 0.75)),
         Arrow("sem", "ppo", f"image 1×{h}×{w}", (0.5, 0.0), (-0.3, -0.5), rad=0.25, label_offset=(0.9, -0.6)),
         Arrow("ppo", "pid", f"waypoint\n(+{c.move_length:g} m)", (0.5, 0.0), (-0.5, 0.0),
-              label_offset=(0.0, 0.0)),
+              label_offset=(0.0, 0.6)),
         Arrow("pid", "mix", "thrust f,\ntorques τ", (0.0, -0.5), (0.0, 0.5), label_offset=(0.0, 0.0)),
         Arrow("mix", "quad", "rotor speeds Ω", (-0.5, 0.0), (0.5, 0.0), label_offset=(0.0, 0.0)),
         Arrow("quad", "pid", "true state p, v, Θ, ω", (0.5, 0.35), (-0.3, -0.5), rad=0.0,
@@ -256,7 +256,7 @@ def training_reward_figure(vo_curves: Sequence[dict[str, Any]], gt_curves: Seque
         ax.grid(alpha=0.3)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
         if n:
-            ax.legend(fontsize=8, loc="lower right")
+            ax.legend(fontsize=8, loc="best")
     axes[0].set_ylabel("mean training episode reward")
     fig.suptitle("Fig 5.6: average training reward per rollout", fontsize=11)
     return fig
