@@ -26,10 +26,6 @@ PENDING: dict[str, str] = {
     **{i: "Chapter 4b (indoor lidar navigation)" for i in (
         "fig4.3", "fig4.4", "fig4.13", "fig4.14", "fig4.15", "fig4.16", "fig4.17",
         "fig4.18", "fig4.19", "fig4.20", "fig4.21", "fig4.22")},
-    # Chapter 5: the vehicle and its controller (5a) and perception (5b) stand;
-    # the agents (5c) are still to come.
-    **{i: "Chapter 5c (drone agents)" for i in (
-        "fig5.3", "fig5.4", "fig5.6", "table5.1", "fig5.7", "fig5.8", "fig5.18")},
 }
 
 NOTEBOOK_TIMES: dict[str, float] = {}

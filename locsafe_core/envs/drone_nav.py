@@ -304,6 +304,26 @@ class DroneNavEnv(gym.Env):
         return self._state[POSITION].copy()
 
     @property
+    def camera(self) -> DownwardCamera:
+        """The downward camera that films each move."""
+        return self._camera
+
+    @property
+    def vo_config(self) -> VOConfig:
+        """The VO settings, its failure threshold included (:data:`CALIBRATED_VO`)."""
+        return self._vo_config
+
+    @property
+    def controller(self) -> CascadedPID:
+        """The cascaded PID that flies each move (Eq 5.18-5.19)."""
+        return self._controller
+
+    @property
+    def sim(self) -> Quadrotor:
+        """The quadrotor simulation (Eq 5.1-5.5) at the 2 ms step."""
+        return self._sim
+
+    @property
     def true_path(self) -> np.ndarray:
         """The true position ``(K, 3)`` at each of the episode's ``K`` VO frames (the start's included)."""
         return np.asarray(self._frame_path).reshape(-1, 3)

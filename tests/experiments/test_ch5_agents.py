@@ -15,21 +15,9 @@ from locsafe_core.repro.experiment import train_or_load
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """The smoke-budget VO-safe and GT-state runs, trained once for this module."""
-    import os
-
-    saved = {k: os.environ.get(k) for k in ("LOCSAFE_CACHE_DIR", "LOCSAFE_PROGRESS")}
-    os.environ["LOCSAFE_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
-    os.environ["LOCSAFE_PROGRESS"] = "0"
-    try:
-        yield train_or_load(vo_safe.VO_SAFE, "smoke"), train_or_load(gt_state.GT_STATE, "smoke")
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+def trained(ch5_smoke_runs):
+    """The smoke-budget VO-safe and GT-state runs (trained once per session)."""
+    return ch5_smoke_runs
 
 
 def _linears(module: torch.nn.Module) -> int:

@@ -59,9 +59,9 @@ def system_figure(env: DroneNavEnv, policy) -> plt.Figure:
     parameter count); the low level flies on the true state, as
     :func:`~locsafe_core.envs.drone_nav.fly_move` does."""
     c = env.config
-    k = env._camera.intrinsics
-    vo = env._vo_config
-    ctl = env._controller
+    k = env.camera.intrinsics
+    vo = env.vo_config
+    ctl = env.controller
     gains, params = ctl.gains, ctl.params
     lo, hi = ctl.mixer.thrust_range
     _, h, w = _image_shape(policy)
@@ -91,7 +91,7 @@ def system_figure(env: DroneNavEnv, policy) -> plt.Figure:
             f"f ∈ [{lo:.2g}, {hi:.3g}] N\nk_mot = {params.motor_time_constant * 1e3:g} ms",
             (18.6, -5.0), size=size),
         Box("quad", "Quadrotor dynamics",
-            f"Eq 5.1-5.5, m = {params.mass:g} kg\ndt = {env._sim.dt * 1e3:g} ms",
+            f"Eq 5.1-5.5, m = {params.mass:g} kg\ndt = {env.sim.dt * 1e3:g} ms",
             (6.2, -5.0), size=size, color="#eeeeee"),
     ]
     arrows = [
@@ -409,7 +409,7 @@ def camera_footprint(altitude: float, env: DroneNavEnv | None = None) -> tuple[f
     camera, that of :class:`~locsafe_core.envs.drone_nav.DroneNavEnv` by default)."""
     if not (math.isfinite(altitude) and altitude > 0):
         raise ValueError(f"altitude must be a positive number of metres, got {altitude!r}")
-    k = (env or DroneNavEnv())._camera.intrinsics
+    k = (env or DroneNavEnv()).camera.intrinsics
     return altitude * k.width / k.fx, altitude * k.height / k.fy
 
 
