@@ -85,8 +85,9 @@ def _vec_step_seconds(terrain, n: int, threads: int, repeats: int) -> float:
     """Median seconds per env-step of the batched training env, every env on its own
     start over the uniform grass, moving east and west in turn (no episode ends)."""
     vec = DroneNavVecEnv(n, threads=threads, max_steps=10_000)
-    vec.set_options([{"terrain": terrain, "start": (2.0 + 1.1 * (i % 30), 2.0 + 1.1 * (i // 30)),
-                      "goal": (38.0, 38.0)} for i in range(n)])
+    x0, _, y0, _ = terrain.extent
+    vec.set_options([{"terrain": terrain, "start": (x0 + 4.0 + 1.1 * (i % 28), y0 + 4.0 + 1.1 * (i // 28)),
+                      "goal": (x0 + 2.0, y0 + 2.0)} for i in range(n)])
     vec.reset()
     actions = itertools.cycle((np.zeros(n, dtype=int), np.full(n, 4)))
     seconds = median_seconds(lambda: vec.step(next(actions)), repeats=repeats, warmup=1)

@@ -78,7 +78,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from ..config_fields import config_from_dict
-from . import rendering
+from . import rendering, task_options
 from ..control.waypoints import fly_waypoints
 from ..control.cascaded_pid import CascadedPID
 from ..sim.camera import D435_LIKE, POLICY_SIZE, DownwardCamera, camera_pose, policy_image
@@ -170,13 +170,6 @@ class DroneNavConfig:
     def from_dict(cls, values: dict[str, Any]) -> "DroneNavConfig":
         """A config from ``values``; an unknown field raises, naming it."""
         return config_from_dict(cls, values)
-
-
-def _finite_xy(value: Any, name: str) -> np.ndarray:
-    xy = np.asarray(value, dtype=float)
-    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
-        raise ValueError(f"{name} must be a finite (x, y), got {value!r}")
-    return xy
 
 
 def _action_index(action: Any) -> int:
@@ -383,27 +376,17 @@ class DroneNavEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        c, options = self.config, dict(options or {})
-        unknown = sorted(set(options) - {"terrain", "start", "goal", "estimate_offset"})
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; options are "
-                             f"['estimate_offset', 'goal', 'start', 'terrain']")
-        terrain = options.get("terrain")
+        c, options = self.config, task_options.checked(options)
+        terrain = task_options.given_terrain(options)
         if terrain is None:
             high = c.terrain_pool if c.terrain_pool is not None else 2**31 - 1
             terrain = pooled_terrain(int(self.np_random.integers(0, high)), tuple(c.terrain_size)) \
                 if c.terrain_pool is not None else generate_terrain(int(self.np_random.integers(0, high)),
                                                                     tuple(c.terrain_size))
-        elif not isinstance(terrain, TerrainMap):
-            raise ValueError(f"options['terrain'] must be a TerrainMap, got {type(terrain).__name__}")
         self.terrain = terrain
-        if "start" in options or "goal" in options:
-            if not ("start" in options and "goal" in options):
-                raise ValueError("options must give both 'start' and 'goal', or neither")
-            self.start, self.goal = _finite_xy(options["start"], "start"), _finite_xy(options["goal"], "goal")
-        else:
-            self.start, self.goal = self._draw_task()
-        offset = _finite_xy(options.get("estimate_offset", (0.0, 0.0)), "estimate_offset")
+        task = task_options.given_task(options, terrain.extent)
+        self.start, self.goal = task if task is not None else self._draw_task()
+        offset = task_options.estimate_offset(options)
         self._state = hover_state(self._controller.params, position=(*self.start, c.altitude))
         self._setpoint = np.array([*self.start, c.altitude])
         self._time, self._steps, self._failed_frames = 0.0, 0, 0

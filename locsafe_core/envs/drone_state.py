@@ -90,7 +90,7 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from ..config_fields import config_from_dict
-from . import rendering
+from . import rendering, task_options
 from .drone_nav import MAX_ALTITUDE, draw_task
 from ..sim import quaternion as quat
 from ..sim.camera import D435_LIKE, DOWNWARD_MOUNT, POLICY_SIZE, DownwardCamera, camera_pose
@@ -329,33 +329,6 @@ def draw_free_task(rng: np.random.Generator, config: DroneStateConfig) -> tuple[
     raise RuntimeError(f"no start and goal {config.goal_distance} m apart found in {config.terrain_size} m")
 
 
-def _finite_xy(value: Any, name: str) -> np.ndarray:
-    try:
-        xy = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        xy = np.full(1, np.nan)
-    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
-        raise ValueError(f"{name} must be a finite (x, y), got {value!r}")
-    return xy
-
-
-def _inside(xy: np.ndarray, extent: Sequence[float], name: str) -> np.ndarray:
-    x0, x1, y0, y1 = extent
-    if not (x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1):
-        raise ValueError(f"{name} {xy.tolist()} is off the terrain {tuple(extent)}")
-    return xy
-
-
-def _given_task(options: dict[str, Any], extent: Sequence[float]) -> tuple[np.ndarray, np.ndarray] | None:
-    """``(start, goal)`` from ``options``, ``None`` when neither is given."""
-    if "start" not in options and "goal" not in options:
-        return None
-    if not ("start" in options and "goal" in options):
-        raise ValueError("options must give both 'start' and 'goal', or neither")
-    return (_inside(_finite_xy(options["start"], "start"), extent, "start"),
-            _inside(_finite_xy(options["goal"], "goal"), extent, "goal"))
-
-
 def _spaces(config: DroneStateConfig) -> tuple[gym.spaces.Box, gym.spaces.Box, np.ndarray]:
     high = observation_high(config)
     obs = gym.spaces.Box(-high.astype(np.float32), high.astype(np.float32), dtype=np.float32)
@@ -457,28 +430,22 @@ class DroneStateEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        c, options = self.config, dict(options or {})
-        unknown = sorted(set(options) - {"terrain", "start", "goal", "estimate_offset"})
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; options are "
-                             f"['estimate_offset', 'goal', 'start', 'terrain']")
+        c, options = self.config, task_options.checked(options)
         vo = c.state_source == "vo"
         if "estimate_offset" in options and not vo:
             raise ValueError("options['estimate_offset'] needs state_source 'vo'")
-        terrain = options.get("terrain")
+        terrain = task_options.given_terrain(options)
         if terrain is None and vo:
             terrain = generate_terrain(int(self.np_random.integers(0, 2**31 - 1)), tuple(c.terrain_size))
-        elif terrain is not None and not isinstance(terrain, TerrainMap):
-            raise ValueError(f"options['terrain'] must be a TerrainMap, got {type(terrain).__name__}")
         self.terrain = terrain
         self._extent = free_extent(c) if terrain is None else terrain.extent
-        task = _given_task(options, self._extent)
+        task = task_options.given_task(options, self._extent)
         if task is None:
             task = (draw_free_task(self.np_random, c) if terrain is None
                     else draw_task(self.np_random, terrain, c.goal_distance, c.clearance))
         self.start, goal = task
         self.goal = np.array([*goal, c.altitude])
-        offset = _finite_xy(options.get("estimate_offset", (0.0, 0.0)), "estimate_offset")
+        offset = task_options.estimate_offset(options)
         self._state = hover_state(FLIGHTMARE_QUADROTOR, position=(*self.start, c.altitude))
         self._steps, self._failed_frames = 0, 0
         self._flown = [self._state[POSITION].copy()]
@@ -577,7 +544,7 @@ class DroneStateVecEnv(VecEnv):
             raise ValueError(f"unknown reset option(s) {unknown}; DroneStateVecEnv takes ['goal', 'start']")
         if seed is not None or self._rngs[i] is None:
             self._rngs[i], _ = seeding.np_random(seed)
-        task = _given_task(options, self._extent) or draw_free_task(self._rngs[i], self.config)
+        task = task_options.given_task(options, self._extent) or draw_free_task(self._rngs[i], self.config)
         self.start[i], self.goal[i, :2] = task
         self.goal[i, 2] = self.config.altitude
         self.state[i] = hover_state(FLIGHTMARE_QUADROTOR, position=(*self.start[i], self.config.altitude))
