@@ -129,3 +129,16 @@ def test_every_agent_flies_the_held_out_tasks_and_fills_table_5_1(trained):
 def test_unknown_agent_is_refused():
     with pytest.raises(ValueError, match="unknown agent 'vo-safe'"):
         ev.evaluate(ev.EvalJob("vo-safe", 0, {"policy": {}}, None, 1))
+
+
+def test_failure_causes_read_the_ground_where_vo_was_lost():
+    from locsafe_core.sim.terrain import Terrain, uniform_terrain
+
+    water, grass = uniform_terrain(Terrain.WATER, (20.0, 20.0), seed=1), uniform_terrain(Terrain.GRASS, (20.0, 20.0), seed=1)
+    tasks = [ev.CustomTask(0, water, (0.0, 0.0), (5.0, 0.0)), ev.CustomTask(1, grass, (0.0, 0.0), (5.0, 0.0))]
+    path = np.array([[0.0, 0.0, 3.0], [1.0, 0.0, 3.0]])
+    episodes = [ev.Episode(i, "vo_failure", 1, 1.0, 4.0, path, path) for i in (0, 1)]
+    episodes.append(ev.Episode(1, "success", 5, 9.0, 0.5, path, path))
+    causes = ev.failure_causes(ev.AgentResult("vo_state_based", 0, episodes), tasks, (3.0, 2.0))
+    assert causes == {"unfavoured ground": 1, "over textured ground": 1}
+    assert ev.untextured_share(water, (0.0, 0.0), (3.0, 2.0)) == 1.0

@@ -349,3 +349,32 @@ def held_out_summary(agents: Sequence[str], state: dict, config: Any, budget) ->
     """Each of ``agents`` (one trained policy) flown on the budget's held-out tasks, summarised."""
     n = EVAL_TASKS[budget]
     return {agent: summary(evaluate(EvalJob(agent, config.seed, state, config, n))) for agent in agents}
+
+
+def untextured_share(terrain: TerrainMap, xy: Sequence[float], footprint: tuple[float, float]) -> float:
+    """The share of the ground within a ``footprint = (width, height)`` m rectangle round ``xy``
+    that is not textured (water, trees, white: what VO cannot track), on a 9 x 9 grid of points."""
+    from ...sim.terrain import TEXTURED
+
+    u = np.linspace(-0.5, 0.5, 9)
+    gx, gy = np.meshgrid(u * footprint[0], u * footprint[1])
+    points = np.column_stack([gx.ravel(), gy.ravel()]) + np.asarray(xy, dtype=float)[:2]
+    x0, x1, y0, y1 = terrain.extent
+    points = np.clip(points, (x0, y0), (x1 - 1e-6, y1 - 1e-6))
+    return float(np.mean(~np.isin(terrain.label_at(points), [int(t) for t in TEXTURED])))
+
+
+def failure_causes(result: AgentResult, tasks: Sequence[Task | CustomTask], footprint: tuple[float, float]
+                   ) -> dict[str, int]:
+    """Why each of ``result``'s VO failures happened (Section 5.4.3's two reasons), by what the
+    camera saw where VO was lost: ``"unfavoured ground"`` when most of the ``footprint`` round
+    the last true position was water, trees or white, else ``"over textured ground"`` (then the
+    motion, too fast or too tilted for the frames to match, is what lost it)."""
+    by_index = {t.index: t for t in tasks}
+    causes = {"unfavoured ground": 0, "over textured ground": 0}
+    for e in result.episodes:
+        if e.outcome != "vo_failure":
+            continue
+        share = untextured_share(by_index[e.task].terrain(), e.true_path[-1], footprint)
+        causes["unfavoured ground" if share > 0.5 else "over textured ground"] += 1
+    return causes
