@@ -4,7 +4,7 @@ per-pixel Python loop.
 ``python -m locsafe_core.benchmarks.depth_camera``
 
 One image is the training camera's 64 x 48 z-depth
-(:data:`~locsafe_core.sim.depth_camera.TRACKING_CAMERA`) of a 30-sphere world
+(:data:`~locsafe_core.sim.depth_camera.TRACKING_CAMERA`) of the default 20-sphere world
 (:func:`~locsafe_core.sim.sphere_world.generate_world`) and the ground, seen
 from the tracker's spawn. The reference casts the same rays one pixel and
 one sphere at a time in plain Python, timed in the same run; its image must

@@ -17,12 +17,12 @@ world:
   some sphere, or the body touching the ground;
 - :func:`occluded`: Eq 6.15's condition with the inflated radius of Fig 6.6.
 
-Generation (:func:`generate_world`, all ours): ``count = 30`` spheres of
-radius uniform in ``[0.5, 1.5]`` m, centres uniform in a 50 m square round the
+Generation (:func:`generate_world`, all ours): ``count = 20`` spheres of
+radius uniform in ``[0.5, 1.5]`` m, centres uniform in a 40 m square round the
 target's start, each kept ``clearance`` (1.5 m) plus its radius away from
 given points (the target's start and goal, the tracker's spawn), so no
 episode starts in or next to a sphere. A handful of spheres in the target's
-way is what Fig 6.9 shows; 30 in 2500 m^2 puts several near any 15-20 m path.
+way is what Fig 6.9 shows; 20 in 1600 m^2 puts several near any 10-15 m path.
 """
 
 from __future__ import annotations
@@ -63,8 +63,8 @@ class SphereWorld:
         return len(self.radii)
 
 
-def generate_world(seed: int | np.random.Generator, count: int = 30, radius: tuple[float, float] = (0.5, 1.5),
-                   extent: tuple[float, float, float, float] = (-25.0, 25.0, -25.0, 25.0),
+def generate_world(seed: int | np.random.Generator, count: int = 20, radius: tuple[float, float] = (0.5, 1.5),
+                   extent: tuple[float, float, float, float] = (-20.0, 20.0, -20.0, 20.0),
                    keep_clear: Sequence[Sequence[float]] = (), clearance: float = 1.5) -> SphereWorld:
     """``count`` spheres (module docstring) centred at :data:`SPHERE_Z`, radii uniform in ``radius``,
     centres uniform in ``extent`` ``(x0, x1, y0, y1)``, each at least ``radius + clearance`` (plane

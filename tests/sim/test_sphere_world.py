@@ -14,7 +14,7 @@ def test_generation_is_seeded_in_the_target_plane_and_keeps_points_clear():
     keep = [(0.0, 0.0), (-2.0, 0.0), (15.0, 3.0)]
     a, b = generate_world(5, keep_clear=keep), generate_world(5, keep_clear=keep)
     np.testing.assert_array_equal(a.centres, b.centres)
-    assert a.count == 30 and np.all(a.centres[:, 2] == 0.0)
+    assert a.count == 20 and np.all(a.centres[:, 2] == 0.0)
     assert np.all((a.radii >= 0.5) & (a.radii <= 1.5))
     d = np.linalg.norm(a.centres[:, None, :2] - np.array(keep)[None], axis=-1)
     assert np.all(d >= a.radii[:, None] + 1.5)
