@@ -284,12 +284,9 @@ def fly(sim: Quadrotor, controller: BodyRateController, state: np.ndarray, thrus
         rates: np.ndarray, substeps: int) -> np.ndarray:
     """The tracker state(s) after the rate loop and the dynamics run ``substeps`` control periods
     with the command held."""
+    thrust = float(thrust) if state.ndim == 1 else thrust
     for _ in range(substeps):
-        if state.ndim == 1:
-            speed = controller(state, float(thrust), rates)
-        else:
-            speed = controller.command_batch(state, thrust, rates).motor_speed
-        state = sim.step(state, speed)
+        state = sim.step(state, controller(state, thrust, rates))
     return state
 
 

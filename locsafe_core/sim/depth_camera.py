@@ -55,6 +55,8 @@ SPHERE_RGB = np.array([205.0, 60.0, 50.0])
 TARGET_RGB = np.array([40.0, 90.0, 200.0])
 GROUND_RGB = (np.array([120.0, 140.0, 110.0]), np.array([150.0, 170.0, 135.0]))
 SKY_RGB = (np.array([225.0, 235.0, 250.0]), np.array([150.0, 190.0, 235.0]))
+#: Cameras cast together by :meth:`DepthCamera.depth` (ours, measured).
+CHUNK = 4
 #: Direction the colour view's light comes from (world frame, unit), ours.
 LIGHT = np.array([0.3, 0.2, 0.93]) / np.linalg.norm([0.3, 0.2, 0.93])
 
@@ -213,10 +215,26 @@ class DepthCamera:
 
     def depth(self, origins: np.ndarray, rotations: np.ndarray, centres: np.ndarray, radii: np.ndarray,
               ground_z: float = GROUND_Z) -> np.ndarray:
-        """Depth images ``(N, H, W)`` float32 (m), clipped to ``max_range`` (misses read ``max_range``)."""
-        best, _, _ = self._hits(origins, rotations, centres, radii, ground_z, self.spec.max_range)
+        """Depth images ``(N, H, W)`` float32 (m), clipped to ``max_range`` (misses read ``max_range``).
+
+        Cast :data:`CHUNK` cameras at a time: each chunk pads its spheres to its own largest visible
+        count, and a chunk's arrays stay in cache (ours, measured: 4 cameras a chunk ran three
+        times faster than 64 at once and than one at a time)."""
+        o = np.asarray(origins, dtype=float).reshape(-1, 3)
+        rot = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+        c, r = np.asarray(centres, dtype=float), np.asarray(radii, dtype=float)
+        if c.ndim == 2:
+            c, r = np.broadcast_to(c, (len(o),) + c.shape), np.broadcast_to(r, (len(o),) + r.shape)
         s = self.spec
-        return np.minimum(best, s.max_range).astype(np.float32).reshape(-1, s.height, s.width)
+        if len(rot) != len(o) or c.ndim != 3 or c.shape[0] != len(o):
+            raise ValueError(f"origins (N, 3), rotations (N, 3, 3), centres (N, M, 3) and radii (N, M) must "
+                             f"agree, got {o.shape}, {rot.shape}, {c.shape}, {r.shape}")
+        out = np.empty((len(o), s.height * s.width), dtype=np.float32)
+        for i in range(0, len(o), CHUNK):
+            j = slice(i, i + CHUNK)
+            best, _, _ = self._hits(o[j], rot[j], c[j], r[j], ground_z, s.max_range)
+            out[j] = np.minimum(best, s.max_range)
+        return out.reshape(-1, s.height, s.width)
 
     def depth_uint8(self, origins: np.ndarray, rotations: np.ndarray, centres: np.ndarray, radii: np.ndarray,
                     ground_z: float = GROUND_Z) -> np.ndarray:
