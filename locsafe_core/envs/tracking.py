@@ -111,6 +111,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 from ..config_fields import config_from_dict
 from . import rendering
 from ..control.body_rate import BodyRateController
+from ..sim import quaternion as quat
 from ..sim.depth_camera import CameraSpec, DepthCamera, camera_rotation, target_angles
 from ..sim.quadrotor import ATTITUDE, FLIGHTMARE_QUADROTOR, POSITION, VELOCITY, Quadrotor, QuadrotorParams, hover_state
 from ..sim.sphere_world import GROUND_Z, SphereWorld, closest_spheres, collides, generate_world, occluded
@@ -315,6 +316,7 @@ class Judgement(NamedTuple):
     gamma: np.ndarray
     psi: np.ndarray
     distance: np.ndarray
+    occluded: np.ndarray
     code: np.ndarray
 
     def terms(self, i: int = 0) -> dict[str, float]:
@@ -356,7 +358,7 @@ def judge(state: np.ndarray, target: np.ndarray, goal: np.ndarray, centres: np.n
     code = np.where((code == NO_OUTCOME) & out_of_time, TIMEOUT, code)
     reward = visibility + safe + occlusion + collision + altitude                          # Eq 6.9
     return Judgement(reward, visibility, horizontal, vertical, safe, occlusion, collision, altitude,
-                     gamma, psi, distance, code)
+                     gamma, psi, distance, occ, code)
 
 
 def student_state(state: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -473,8 +475,10 @@ class TrackingEnv(gym.Env):
 
     ``config`` and keyword ``overrides`` give :class:`TrackingConfig`'s fields. ``info`` holds
     ``reward_terms``, ``outcome``, ``is_success`` (the target arrived with the tracker in good
-    order), ``gamma`` and ``psi`` (rad, Fig 6.5), ``distance`` (m), ``occluded``, the tracker's and
-    target's positions, the ``goal``, ``steps`` and ``time`` (s)."""
+    order), ``gamma`` and ``psi`` (rad, Fig 6.5), ``distance`` (m), ``occluded``, the tracker's
+    position, velocity and ZYX ``tracker_euler`` (rad), the target's position and velocity (for
+    Figs 6.12, 6.15 and 6.18), the ``goal``, ``steps`` and ``time`` (s). :meth:`camera_view` gives
+    Fig 6.7's colour and depth views."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
     #: Width of a rendered frame in pixels.
@@ -521,14 +525,28 @@ class TrackingEnv(gym.Env):
                 "state": student_state(s, self._target)[0]}
 
     def _info(self, verdict: Judgement, outcome: str | None) -> dict[str, Any]:
-        c, r = self._arrays()
-        p_t = target_position(self._target)
+        t = self._target[0]
         return {"reward_terms": verdict.terms(), "outcome": outcome, "is_success": outcome == "target_arrived",
                 "gamma": float(verdict.gamma[0]), "psi": float(verdict.psi[0]),
-                "distance": float(verdict.distance[0]),
-                "occluded": bool(occluded(self._state[POSITION], p_t, c, r, self.config.occlusion_margin)[0]),
-                "tracker_position": self._state[POSITION].copy(), "target_position": p_t[0],
+                "distance": float(verdict.distance[0]), "occluded": bool(verdict.occluded[0]),
+                "tracker_position": self._state[POSITION].copy(), "tracker_velocity": self._state[VELOCITY].copy(),
+                "tracker_euler": quat.to_euler(self._state[ATTITUDE]),
+                "target_position": np.array([t[0], t[1], TARGET_ALTITUDE]), "target_velocity": t[2:].copy(),
                 "goal": self._task.goal.copy(), "steps": self._steps, "time": self._steps * self.config.policy_dt}
+
+    def camera_view(self, width: int = 320, height: int = 240) -> tuple[np.ndarray, np.ndarray]:
+        """Fig 6.7's pair at the current state: the colour view ``(height, width, 3)`` uint8 and the
+        depth ``(height, width)`` float32 (m), both of the tracker's camera at that image size."""
+        if self._state is None:
+            raise RuntimeError("call reset() before camera_view()")
+        camera = DepthCamera(self.config.camera.scaled(width, height))
+        s, (c, r) = self._state[None], self._arrays()
+        rotation = camera_rotation(self._state[ATTITUDE], camera.spec)
+        rgb = camera.colour(self._state[POSITION], rotation, c[0], r[0], target_position(self._target)[0],
+                            self._limits.radius)
+        cc = np.concatenate([c, target_position(self._target)[:, None]], axis=1)
+        rr = np.concatenate([r, [[self._limits.radius]]], axis=1)
+        return rgb, camera.depth(s[:, POSITION], rotation[None], cc, rr)[0]
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

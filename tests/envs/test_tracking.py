@@ -200,3 +200,49 @@ def test_batched_equals_single_step_for_step(mode):
                 np.testing.assert_array_equal(batch_obs["state"][i], obs["state"])
                 np.testing.assert_array_equal(batch_obs["depth"][i], obs["depth"])
     assert dones >= 1
+
+
+def _pursuit(env: TrackingEnv, gap: float = 2.0) -> np.ndarray:
+    """A scripted tracker (test helper): a PD law on the point ``gap`` behind the target, turned into
+    collective thrust and body rates by a geometric attitude law, facing the target."""
+    s, t = env.tracker_state, env.target_state
+    p, v, rot = s[:3], s[7:10], quat.to_rotation_matrix(s[3:7])
+    p_t, v_t = np.array([t[0], t[1], 0.0]), np.array([t[2], t[3], 0.0])
+    rel = p_t - p
+    h = rel[:2] / max(np.linalg.norm(rel[:2]), 1e-6)
+    acc = 2.0 * (p_t - gap * np.array([h[0], h[1], 0.0]) - p) + 2.5 * (v_t - v)
+    acc[:2] = np.clip(acc[:2], -4.0, 4.0)
+    acc[2] += PARAMS.gravity
+    z = acc / np.linalg.norm(acc)
+    heading = np.array([h[0], h[1], 0.0])
+    y = np.cross(z, heading)
+    y /= np.linalg.norm(y)
+    desired = np.stack([np.cross(y, z), y, z], axis=1)
+    e = desired.T @ rot - rot.T @ desired
+    rates = -3.0 * np.array([e[2, 1], e[0, 2], e[1, 0]])
+    w = PARAMS.weight
+    a0 = (PARAMS.mass * acc @ rot[:, 2] - w) / (w - 4 * PARAMS.thrust_coefficient * PARAMS.motor_speed_min ** 2)
+    return np.clip(np.concatenate([[a0], rates / np.array(env.config.body_rate_limit)]), -1.0, 1.0)
+
+
+def test_a_scripted_pursuit_tracks_the_target_to_its_goal():
+    env = TrackingEnv()
+    for seed in (0, 3):
+        env.reset(seed=seed)
+        total = 0.0
+        for _ in range(env.config.max_steps):
+            _, reward, terminated, truncated, info = env.step(_pursuit(env))
+            total += reward
+            if terminated or truncated:
+                break
+        assert info["outcome"] == "target_arrived" and info["is_success"]
+        assert total > -1.0 and abs(info["gamma"]) < 0.2
+
+
+def test_camera_view_shows_the_target_ahead():
+    env = TrackingEnv()
+    env.reset(seed=0)
+    rgb, depth = env.camera_view(80, 60)
+    assert rgb.shape == (60, 80, 3) and rgb.dtype == np.uint8 and depth.shape == (60, 80)
+    assert depth[30, 40] == pytest.approx(2.0 - 0.3, abs=0.02)       # the target, 2 m ahead
+    assert rgb[30, 40, 2] > rgb[30, 40, 0]                           # drawn blue
