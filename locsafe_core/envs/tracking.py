@@ -83,7 +83,7 @@ outranks the altitude, which outranks the arrival.
   ``[v_tracker, q_tracker, p_target, v_target]`` (13 float32).
 
 Entries are clipped to the box (positions to ``±REACH``, velocities to
-``±VELOCITY_LIMIT``, ours).
+``±VELOCITY_LIMIT``, ours; radii lie in ``[0, REACH]``).
 
 **Reset options** (constructed situations): ``world_seed`` (int) or ``world``
 (a :class:`~locsafe_core.sim.sphere_world.SphereWorld`), ``goal`` and
@@ -249,7 +249,8 @@ class TrackingConfig:
 
     @property
     def target_limits(self) -> TargetLimits:
-        """The target's steering rule, cruising at ``target_speed``."""
+        """The target's steering rule (:class:`~locsafe_core.sim.target.TargetLimits`), cruising at
+        ``target_speed`` with a per-axis speed limit of ``max(2, target_speed)`` m/s."""
         return TargetLimits(cruise_speed=self.target_speed, max_speed=max(2.0, self.target_speed))
 
     @classmethod
@@ -335,7 +336,7 @@ def judge(state: np.ndarray, target: np.ndarray, goal: np.ndarray, centres: np.n
     rotation = camera_rotation(state[:, ATTITUDE], camera)
     gamma, psi = target_angles(p, rotation, p_t)
     k, alpha, beta = config.visibility_scale, camera.alpha, camera.beta
-    horizontal = -k * (np.exp(np.abs(gamma) - alpha / 2) - math.exp(-alpha / 2))          # Eq 6.11
+    horizontal = -k * (np.exp(np.abs(gamma) - alpha / 2) - math.exp(-alpha / 2)) + 0.0    # Eq 6.11 (no -0.0)
     vertical = np.where(np.abs(psi) >= beta / 2, -k * np.exp(np.abs(psi) - beta / 2), 0.0)  # Eq 6.12
     visibility = config.visibility_weight * (horizontal + vertical)                        # Eq 6.10
     rel = p - p_t
@@ -401,7 +402,7 @@ def observation_space(config: TrackingConfig) -> gym.spaces.Space:
                                 "state": gym.spaces.Box(-state_high, state_high, dtype=np.float32)})
     n = config.n_obstacles
     low = np.concatenate([np.full(3 * n, -REACH), np.zeros(n), -state_high]).astype(np.float32)
-    high = np.concatenate([np.full(3 * n, REACH), np.full(n, config.sphere_radius[1]), state_high]).astype(np.float32)
+    high = np.concatenate([np.full(4 * n, REACH), state_high]).astype(np.float32)  # a given world's radii too
     return gym.spaces.Box(low, high, dtype=np.float32)
 
 
