@@ -1,0 +1,138 @@
+"""Section 6.2.2 and Table 6.1: the state-based teacher, standard PPO on the teacher observation.
+
+The teacher sees what a camera cannot: the relative positions and radii of the
+nearest spheres, beside its own velocity and attitude and the target's relative
+position and velocity (:class:`~locsafe_core.envs.tracking.TrackingEnv` with
+``observation="teacher"``). It is stable-baselines3's PPO with its ``MlpPolicy``
+on :class:`~locsafe_core.envs.tracking.TrackingVecEnv` (all envs in one numpy
+batch). The thesis gives neither network sizes nor PPO settings for it; the
+numbers here are ours (two hidden layers of 128 for actor and critic, tanh;
+SB3's PPO defaults otherwise, with a small initial policy noise, as the
+Chapter 5 end-to-end agent: a rotor command drawn with a standard deviation of
+1 tumbles the vehicle at once).
+
+:func:`pick_stages` reads Table 6.1's three stages off a learning curve by the
+criteria the thesis describes them with: first the agent learns to stay alive,
+then it tracks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+import torch
+
+from ...envs.tracking import TrackingConfig, TrackingEnv, TrackingVecEnv
+from ...repro.artifacts import Artifact
+from ...repro.budgets import BudgetTable
+from ...repro.experiment import Experiment, TrainContext
+from ...runtime import configure_torch, seed_everything
+from ..sb3_ppo import PPOSettings, run_ppo
+
+
+@dataclass(frozen=True)
+class TeacherConfig:
+    """One teacher PPO run (every number ours, see the module docstring)."""
+
+    seed: int = 0
+    total_steps: int = 10_000_000     # policy steps at 50 Hz (the issue's bound; the thesis used 5e7)
+    n_envs: int = 64
+    env: TrackingConfig = TrackingConfig()
+    ppo: PPOSettings = field(default_factory=lambda: PPOSettings(n_steps=256, batch_size=4096, n_epochs=5,
+                                                                  learning_rate=3e-4, gamma=0.99,
+                                                                  gae_lambda=0.95, ent_coef=0.0))
+    hidden: tuple[int, ...] = (128, 128)
+    log_std_init: float = -1.0
+    checkpoint_every: int = 20        # rollouts between checkpoints
+
+
+TEACHER_BUDGETS = BudgetTable(
+    smoke=TeacherConfig(total_steps=1_024, n_envs=8, env=TrackingConfig(max_time=2.0),
+                        ppo=PPOSettings(n_steps=64, batch_size=512, n_epochs=2)),
+    ci=TeacherConfig(total_steps=100_000, ppo=PPOSettings(n_steps=128, batch_size=2048, n_epochs=4)),
+    paper=TeacherConfig(),
+)
+
+
+def policy_kwargs(cfg: TeacherConfig) -> dict[str, Any]:
+    return dict(net_arch=dict(pi=list(cfg.hidden), vf=list(cfg.hidden)), activation_fn=torch.nn.Tanh,
+                log_std_init=cfg.log_std_init)
+
+
+def make_model(cfg: TeacherConfig, venv):
+    from stable_baselines3 import PPO
+
+    return PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs(cfg),
+               **cfg.ppo.kwargs())
+
+
+def train(cfg: TeacherConfig, ctx: TrainContext) -> Artifact:
+    """Standard PPO on ``cfg.n_envs`` batched teacher tasks for ``cfg.total_steps`` policy steps,
+    with a learning curve, checkpoints and resume."""
+    configure_torch()
+    seed_everything(cfg.seed)
+    if cfg.env.observation != "teacher":
+        raise ValueError(f"the teacher trains on observation 'teacher', got {cfg.env.observation!r}")
+    venv = TrackingVecEnv(cfg.n_envs, cfg.env)
+    venv.seed(cfg.seed)
+    model, curve, resumed = run_ppo(lambda v: make_model(cfg, v), venv, cfg.total_steps,
+                                    checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
+                                    progress=ctx.progress, desc=f"teacher PPO (seed {cfg.seed})")
+    state = {"policy": {k: v.detach().clone() for k, v in model.policy.state_dict().items()}}
+    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps)},
+                    provenance={"resumed_from_checkpoint": resumed})
+
+
+TEACHER = Experiment(name="ch6.teacher", configs=TEACHER_BUDGETS, train=train,
+                     description="Section 6.2.2: the state-based teacher (standard PPO, MLP)")
+
+
+def load_policy(state: dict[str, Any], cfg: TeacherConfig):
+    """The trained SB3 policy (an ``ActorCriticPolicy`` in eval mode) from an artifact's state."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    env = TrackingEnv(cfg.env)
+    policy = ActorCriticPolicy(env.observation_space, env.action_space, lambda _: 0.0, **policy_kwargs(cfg))
+    policy.load_state_dict(state["policy"])
+    policy.set_training_mode(False)
+    return policy
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One row of Table 6.1: where on the curve, and the mean episode length and reward there."""
+
+    name: str
+    steps: int
+    mean_length: float
+    mean_reward: float
+
+
+def pick_stages(curve: dict[str, Sequence[float]], max_steps: int, *, alive_share: float = 0.1,
+                tracking_share: float = 0.5) -> list[Stage]:
+    """Table 6.1's three stages from a learning curve (rows with no finished episode skipped):
+
+    1. *learning to stay alive*: the last rollout before the mean episode length first
+       exceeds ``alive_share`` of the time limit ``max_steps`` (episodes still end early,
+       in collisions or outside the distance band);
+    2. *alive, not yet tracking*: among the rollouts whose mean length exceeds
+       ``tracking_share`` of the limit, the one of lowest mean reward (the agent survives
+       long enough for the visibility penalty to pile up);
+    3. *tracking*: the last rollout.
+
+    The thesis names its stages by these traits (Section 6.3.2); the shares are ours."""
+    steps = np.asarray(curve["steps"], dtype=float)
+    length = np.asarray(curve["mean_length"], dtype=float)
+    reward = np.asarray(curve["mean_reward"], dtype=float)
+    ok = np.isfinite(length) & np.isfinite(reward)
+    steps, length, reward = steps[ok], length[ok], reward[ok]
+    if steps.size == 0:
+        raise ValueError("the curve has no rollout in which an episode finished")
+    above = np.flatnonzero(length > alive_share * max_steps)
+    first = max(int(above[0]) - 1, 0) if above.size else steps.size - 1
+    long = np.flatnonzero(length > tracking_share * max_steps)
+    second = int(long[np.argmin(reward[long])]) if long.size else int(np.argmin(reward))
+    rows = [("learning to stay alive", first), ("alive, not yet tracking", second), ("tracking", steps.size - 1)]
+    return [Stage(name, int(steps[i]), float(length[i]), float(reward[i])) for name, i in rows]
