@@ -23,3 +23,4 @@ if "locsafe/DroneNav-v0" not in gym.registry:
 __all__ += ["DroneNavConfig", "DroneNavEnv"]
 if "locsafe/DroneStateNav-v0" not in gym.registry: gym.register(id="locsafe/DroneStateNav-v0", entry_point="locsafe_core.envs.drone_state:DroneStateEnv")
 if "locsafe/Tracking-v0" not in gym.registry: gym.register(id="locsafe/Tracking-v0", entry_point="locsafe_core.envs.tracking:TrackingEnv")
+if "locsafe/IndoorNav-v0" not in gym.registry: gym.register(id="locsafe/IndoorNav-v0", entry_point="locsafe_core.envs.indoor_nav:IndoorNavEnv")
