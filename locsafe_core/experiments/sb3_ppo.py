@@ -120,11 +120,13 @@ class _Recorder(BaseCallback):
 
 
 def run_ppo(make_model: Callable[[VecEnv], PPO], venv: VecEnv, total_steps: int, *,
-            checkpoint_dir: Path | None = None, checkpoint_every: int = 10,
+            checkpoint_dir: Path | None = None, checkpoint_every: int = 10, checkpoint_minutes: float = 10.0,
             progress: Callable[..., Any] | None = None, desc: str = "PPO") -> tuple[PPO, Curve, bool]:
     """Train ``make_model(venv)`` for ``total_steps`` environment steps; return
     ``(model, curve, resumed)``. With ``checkpoint_dir``, a checkpoint is written there
-    every ``checkpoint_every`` rollouts, and a run that finds one resumes from it.
+    after every ``checkpoint_every`` rollouts, or sooner once ``checkpoint_minutes`` have
+    passed since the last one (so a stopped run loses little), and a run that finds one
+    resumes from it.
     ``progress(total=, initial=, desc=, unit=)`` makes the bar (tqdm-like; silent if ``None``)."""
     configure_torch()
     if not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
@@ -140,15 +142,17 @@ def run_ppo(make_model: Callable[[VecEnv], PPO], venv: VecEnv, total_steps: int,
     silence_sb3_logger(model)
     done = int(model.num_timesteps)
     bar = (progress or _silent)(total=int(total_steps), initial=done, desc=desc, unit="step")
-    rollouts = [0]
+    since = {"rollouts": 0, "time": time.perf_counter()}
 
     def on_rollout() -> None:
-        rollouts[0] += 1
-        if checkpoint_dir is not None and rollouts[0] % checkpoint_every == 0 \
-                and model.num_timesteps < total_steps:
+        since["rollouts"] += 1
+        due = (since["rollouts"] >= checkpoint_every
+               or time.perf_counter() - since["time"] >= 60.0 * checkpoint_minutes)
+        if checkpoint_dir is not None and due and model.num_timesteps < total_steps:
             with atomic.atomic_directory(Path(checkpoint_dir)) as tmp:
                 model.save(tmp / "model.zip")
                 atomic.write_json(tmp / "curve.json", curve.to_dict())
+            since["rollouts"], since["time"] = 0, time.perf_counter()
 
     recorder = _Recorder(curve, bar, on_rollout, curve.wall_time[-1] if curve.wall_time else 0.0)
     if total_steps > done:
