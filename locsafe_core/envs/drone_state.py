@@ -87,10 +87,10 @@ import cv2
 import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from ..config_fields import config_from_dict
 from . import rendering, task_options
+from .batched import ArrayVecEnv
 from .drone_nav import MAX_ALTITUDE, draw_task
 from ..sim import quaternion as quat
 from ..sim.camera import D435_LIKE, DOWNWARD_MOUNT, POLICY_SIZE, DownwardCamera, camera_pose
@@ -502,7 +502,7 @@ class DroneStateEnv(gym.Env):
 
 # --------------------------------------------------------------------------- N vehicles
 
-class DroneStateVecEnv(VecEnv):
+class DroneStateVecEnv(ArrayVecEnv):
     """N GT-state-based tasks (``state_source="true"``) in one numpy batch, an SB3 ``VecEnv``.
 
     Environment ``i`` behaves as a :class:`DroneStateEnv` reset with seed ``seed + i`` (``seed()``)
@@ -590,35 +590,3 @@ class DroneStateVecEnv(VecEnv):
         if done.any():
             obs = self._observations()
         return obs, verdict.reward.astype(np.float32), done, infos
-
-    def seed(self, seed: int | None = None) -> Sequence[int | None]:
-        """Seeds ``seed + i`` for the next ``reset()`` (SB3's convention)."""
-        return super().seed(seed)
-
-    def close(self) -> None:
-        return None
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        idx = list(self._get_indices(indices))
-        if attr_name in self._PER_ENV:
-            values = getattr(self, attr_name)
-            return [values[i].copy() if isinstance(values[i], np.ndarray) else values[i] for i in idx]
-        return [getattr(self, attr_name) for _ in idx]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        idx = list(self._get_indices(indices))
-        if attr_name in self._PER_ENV:
-            getattr(self, attr_name)[idx] = value
-            return
-        if len(idx) != self.num_envs:
-            raise ValueError(f"{attr_name!r} is shared by all {self.num_envs} environments; set it for all")
-        setattr(self, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
-        """The shared method ``method_name`` called once per index (the environments have no
-        methods of their own)."""
-        method = getattr(self, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]

@@ -106,10 +106,10 @@ from typing import Any, Literal, NamedTuple, Sequence
 import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from ..config_fields import config_from_dict
 from . import rendering
+from .batched import ArrayVecEnv
 from ..control.body_rate import BodyRateController
 from ..sim import quaternion as quat
 from ..sim.depth_camera import CameraSpec, DepthCamera, camera_rotation, target_angles
@@ -612,7 +612,7 @@ class TrackingEnv(gym.Env):
 
 # --------------------------------------------------------------------------- N tasks
 
-class TrackingVecEnv(VecEnv):
+class TrackingVecEnv(ArrayVecEnv):
     """N tracking tasks in one numpy batch, an SB3 ``VecEnv`` (teacher or student observation).
 
     Environment ``i`` behaves as a :class:`TrackingEnv` reset with seed ``seed + i`` (``seed()``) and
@@ -706,35 +706,3 @@ class TrackingVecEnv(VecEnv):
         if len(finished):
             obs = self._observations()
         return obs, verdict.reward.astype(np.float32), done, infos
-
-    def seed(self, seed: int | None = None) -> Sequence[int | None]:
-        """Seeds ``seed + i`` for the next ``reset()`` (SB3's convention)."""
-        return super().seed(seed)
-
-    def close(self) -> None:
-        return None
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        idx = list(self._get_indices(indices))
-        if attr_name in self._PER_ENV:
-            values = getattr(self, attr_name)
-            return [values[i].copy() if isinstance(values[i], np.ndarray) else values[i] for i in idx]
-        return [getattr(self, attr_name) for _ in idx]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        idx = list(self._get_indices(indices))
-        if attr_name in self._PER_ENV:
-            getattr(self, attr_name)[idx] = value
-            return
-        if len(idx) != self.num_envs:
-            raise ValueError(f"{attr_name!r} is shared by all {self.num_envs} environments; set it for all")
-        setattr(self, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
-        """The shared method ``method_name`` called once per index (the environments have no
-        methods of their own)."""
-        method = getattr(self, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
