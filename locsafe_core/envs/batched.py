@@ -18,10 +18,31 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 
 class ArrayVecEnv(VecEnv):
-    """A ``VecEnv`` of environments held in arrays (module docstring); subclasses define
-    ``reset``, ``step_async``, ``step_wait`` and the tuple ``_PER_ENV``."""
+    """A ``VecEnv`` of environments held in arrays (module docstring). Subclasses define
+    ``_begin(i, seed, options)`` (start environment ``i``'s episode), ``_observations()``
+    (all environments' observations), ``step_wait`` and the tuple ``_PER_ENV``."""
 
     _PER_ENV: tuple[str, ...] = ()
+    _actions: np.ndarray | None = None
+
+    def _begin(self, i: int, seed: int | None, options: dict[str, Any]) -> None:
+        raise NotImplementedError
+
+    def _observations(self):
+        raise NotImplementedError
+
+    def reset(self):
+        """Start every environment's episode, with the seeds of ``seed()`` and the options of
+        ``set_options()`` (each used once, as SB3's envs use them)."""
+        for i in range(self.num_envs):
+            self._begin(i, self._seeds[i], self._options[i])
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._observations()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Seeds ``seed + i`` for the next ``reset()`` (SB3's convention)."""

@@ -556,17 +556,6 @@ class DroneStateVecEnv(ArrayVecEnv):
         return observation(self.goal, s[:, POSITION], quat.to_euler(s[:, ATTITUDE]), s[:, BODY_RATE],
                            s[:, VELOCITY] if self.config.include_velocity else None, self._high)
 
-    def reset(self) -> np.ndarray:
-        for i in range(self.num_envs):
-            self._begin(i, self._seeds[i], self._options[i])
-        self._reset_seeds()
-        self._reset_options()
-        self.reset_infos = [{} for _ in range(self.num_envs)]
-        return self._observations()
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
-
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("call step_async(actions) before step_wait()")

@@ -671,17 +671,6 @@ class TrackingVecEnv(ArrayVecEnv):
                                      self._limits.radius),
                 "state": student_state(self.state, self.target)}
 
-    def reset(self):
-        for i in range(self.num_envs):
-            self._begin(i, self._seeds[i], self._options[i])
-        self._reset_seeds()
-        self._reset_options()
-        self.reset_infos = [{} for _ in range(self.num_envs)]
-        return self._observations()
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
-
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("call step_async(actions) before step_wait()")
