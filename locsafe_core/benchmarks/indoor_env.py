@@ -59,7 +59,7 @@ def in_corridor(xy: np.ndarray) -> np.ndarray:
     return out
 
 
-def _first_run(over: np.ndarray, length: int) -> int | None:
+def first_run(over: np.ndarray, length: int) -> int | None:
     """Index of the step that completes the first run of ``length`` consecutive ``True``."""
     run = 0
     for i, flag in enumerate(over):
@@ -97,7 +97,7 @@ def calibrate(seeds: int = 2) -> list[dict]:
                    "room_det_p50": float(np.median(det[room])), "room_det_p95": float(np.percentile(det[room], 95)),
                    "room_over": float(over[room].mean()), "room_lost_events": room_lost}
             if corridor.any():
-                lost = _first_run(over[room.stop:], c.lost_patience)
+                lost = first_run(over[room.stop:], c.lost_patience)
                 row |= {"corr_det_p50": float(np.median(det[corridor])),
                         "corr_det_p95": float(np.percentile(det[corridor], 95)),
                         "lost_step_after_entry": None if lost is None else lost + room.stop - entry,

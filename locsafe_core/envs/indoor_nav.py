@@ -40,8 +40,11 @@ so a threshold is only meaningful with its ``sigma``. The cell size enters
 through ``H``: the map rises by 1 across one cell, so ``dM/dp`` scales as
 ``1 / resolution``; the translational entries of ``H`` scale as
 ``resolution^-2`` and the rotational as ``resolution^-2`` times the squared
-lever, so ``det H^-1`` and ``det C`` scale roughly as ``resolution^6``, and
-halving the cell divides ``det C`` by about 64. ROS's hector_mapping
+lever, so ``det H^-1`` and ``det C`` scale at least as ``resolution^6``:
+halving the cell divides ``det C`` by 64 or more (in Chapter 3's feature
+room, matched on a map of the true walls at 10 cm and at 5 cm, the ratio over
+20 poses was 70 to 460, median 95, since the anti-aliased walls are not
+uniformly one cell wide); a threshold holds for one cell size only. ROS's hector_mapping
 publishes ``H`` itself, in map-cell units, as its pose "covariance": a
 determinant of that message grows where localisation is *good*; it must be
 inverted, converted from cells to metres and scaled by ``sigma^2`` first.
@@ -49,16 +52,21 @@ A step is *over threshold* when ``det C > det_threshold`` (or the matcher
 refuses); the localisation is *lost* after ``lost_patience`` consecutive such
 steps (ours; ``lost_patience=1`` is the thesis's literal rule). Both defaults
 are a provisional calibration on scripted drives in the training building
-(``python -m locsafe_core.benchmarks.indoor_env --calibrate``): rooms and
-halls give a median ``det C`` of about 3e-16 and a 95th percentile of about
-3e-15, but 1.5 % of their steps spike above 5e-15, which with the literal
-rule would end most 300-step episodes; the 20 and 45 degree corridors sit at
-5e-15 to 3e-14 from their entrance on, and six steps over 5e-15 flag them
-within a few steps of the entrance with no room step flagged. The
-0 degree corridor (walls along the grid) reads low while the room behind is
-within range and is flagged only in its middle, 6-8 m in, when the pose is
-already metres off: the matcher's bias along the axis (new end points past
-the mapped end of the walls pull the pose back) is not seen by ``det C``.
+(``python -m locsafe_core.benchmarks.indoor_env --calibrate``, 4 seeds):
+rooms and halls give a median ``det C`` of about 4e-16 and a 95th percentile
+of about 3e-15, but 1-4 % of their steps spike above 5e-15, which with the
+literal rule would end most 300-step episodes; with six steps in a row the
+rooms see about 0.6 false "lost" per 1000 steps. The 20 and 45 degree
+corridors sit at 1e-14 to 5e-14 and are flagged within 10 steps (0.5 m) of
+their entrance, with a pose error of 3-10 cm. The 0 degree corridor (walls
+along the grid) reads lower while the room behind it is in range: it was
+flagged at its entrance in two of four drives and only 75-140 steps in
+(pose already metres off) in the other two; the matcher's drift along the
+axis (end points past the mapped end of the walls pull the pose back) is
+not seen by ``det C`` there. Writing the map only every 0.2 m (the
+``map_update_*`` fields) lowers the corridors' ``det C`` further and the
+0 degree corridor is then flagged only deep inside: so the default writes
+every scan.
 
 **Observation** (Section 4.3.2): the 72 ranges divided by ``max_range``, then
 the goal distance ``d_g`` divided by ``goal_distance_scale`` and the bearing
@@ -100,7 +108,7 @@ from ..config_fields import config_from_dict
 from ..sim import buildings, unicycle
 from ..sim.floorplan import SegmentMap, point_segment_distance
 from ..sim.lidar import CH4_N_BEAMS, DEFAULT_MAX_RANGE, Lidar, LidarScan, cast_rays
-from ..slam.occupancy_grid import MapPyramid, OccupancyGrid
+from ..slam.occupancy_grid import OCCUPIED, MapPyramid, OccupancyGrid, sample_segments
 from ..slam.scan_matcher import ScanMatchResult, match_scan, transform_points
 from . import rendering
 
@@ -142,9 +150,10 @@ class IndoorNavConfig:
     lost_patience: int = 6
     # Write a scan into the map only after the estimate moved this far (m) or turned this much
     # (rad) since the last write, as hector_mapping's map_update_distance_thresh and
-    # map_update_angle_thresh (its defaults 0.4 m, 0.9 rad); ours, for speed (module docstring).
-    map_update_distance: float = 0.2
-    map_update_angle: float = 0.3
+    # map_update_angle_thresh (its defaults 0.4 m, 0.9 rad); 0 writes every scan (the default,
+    # module docstring: sparser writes hide the 0 degree corridor from det C).
+    map_update_distance: float = 0.0
+    map_update_angle: float = 0.0
     scan_gap_factor: float = 2.5  # neighbouring end points closer than this x range x beam spacing are joined
     robot_radius: float = 0.12  # m, TurtleBot3 Burger's footprint
     goal_radius: float = 0.3  # d_gmin, m (ours)
@@ -223,6 +232,46 @@ def scan_segments(pose: np.ndarray, scan: LidarScan, gap_factor: float) -> np.nd
     return np.vstack([np.hstack([xy[joined], xy[nxt][joined]]), np.hstack([xy[alone], xy[alone]])])
 
 
+_NEIGHBOURS = np.array([(i, j) for j in (-1, 0, 1) for i in (-1, 0, 1)])
+
+
+def write_segments(pyramid: MapPyramid, segments: np.ndarray) -> None:
+    """:meth:`OccupancyGrid.add_segments` on every level of ``pyramid`` at once, in place.
+
+    The same map values (each node within one cell of a wall gets
+    ``max(M, 1 - d / resolution)``), computed in one pass: the walls are
+    sampled once at half the *finest* cell, which is also fine enough for
+    every coarser level, and the candidate nodes of all levels are handled
+    as one array; only the final scatter-max runs per level. This is 2-3 times
+    faster than three ``add_segments`` calls, which matters because the env
+    writes every scan.
+    """
+    segs = np.asarray(segments, dtype=float).reshape(-1, 4)
+    if not len(segs):
+        return
+    levels = pyramid.levels
+    samples, owner = sample_segments(segs, levels[0].resolution / 2, with_owner=True)
+    res = np.array([g.resolution for g in levels])[:, None, None]              # (L, 1, 1)
+    ox = np.array([g.origin[0] for g in levels])[:, None, None]
+    oy = np.array([g.origin[1] for g in levels])[:, None, None]
+    seg = segs[owner]
+    ax, ay = seg[:, 0][None, :, None], seg[:, 1][None, :, None]                # (1, K, 1)
+    ex, ey = (seg[:, 2] - seg[:, 0])[None, :, None], (seg[:, 3] - seg[:, 1])[None, :, None]
+    len2 = ex * ex + ey * ey
+    inv_len2 = 1.0 / np.where(len2 > 0, len2, 1.0)
+    ix = np.floor((samples[:, 0][None, :, None] - ox) / res + 0.5) + _NEIGHBOURS[:, 0]   # (L, K, 9)
+    iy = np.floor((samples[:, 1][None, :, None] - oy) / res + 0.5) + _NEIGHBOURS[:, 1]
+    rx = ox + ix * res - ax
+    ry = oy + iy * res - ay
+    t = np.clip((rx * ex + ry * ey) * inv_len2, 0.0, 1.0)
+    value = OCCUPIED * np.clip(1.0 - np.hypot(rx - t * ex, ry - t * ey) / res, 0.0, 1.0)
+    ix, iy = ix.astype(np.intp), iy.astype(np.intp)
+    for k, grid in enumerate(levels):
+        ny, nx = grid.values.shape
+        inside = (ix[k] >= 0) & (ix[k] < nx) & (iy[k] >= 0) & (iy[k] < ny)
+        np.maximum.at(grid.values.reshape(-1), iy[k][inside] * nx + ix[k][inside], value[k][inside])
+
+
 @dataclass
 class EpisodeRecord:
     """Per-step traces of an episode (Figs 4.14-4.15, 4.18-4.22)."""
@@ -278,9 +327,7 @@ class IndoorNavEnv(gym.Env):
 
     def _integrate(self, pose: np.ndarray, scan: LidarScan) -> None:
         self._last_write = pose.copy()
-        pieces = scan_segments(pose, scan, self.config.scan_gap_factor)
-        for grid in self.pyramid.levels:
-            grid.add_segments(pieces)
+        write_segments(self.pyramid, scan_segments(pose, scan, self.config.scan_gap_factor))
 
     # -- helpers ----------------------------------------------------------------------------
 

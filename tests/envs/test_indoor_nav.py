@@ -8,8 +8,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import locsafe_core.envs  # noqa: F401  (registers the env)
-from locsafe_core.benchmarks.indoor_env import ROUTES, in_corridor
-from locsafe_core.envs.indoor_nav import IndoorNavConfig, IndoorNavEnv, scripted_drive
+from locsafe_core.benchmarks.indoor_env import ROUTES, first_run, in_corridor
+from locsafe_core.envs.indoor_nav import (IndoorNavConfig, IndoorNavEnv, scan_segments, scripted_drive,
+                                          write_segments)
 from locsafe_core.sim import buildings
 from locsafe_core.sim.floorplan import feature_room, rectangle
 from locsafe_core.slam.scan_matcher import ScanMatchResult
@@ -63,16 +64,21 @@ def test_scan_matcher_tracks_the_true_pose_over_a_room_drive():
 
 def test_det_c_is_over_the_threshold_in_the_corridor_and_under_it_in_the_room():
     start, waypoints, _ = ROUTES["corridor 45 deg"]
-    env = IndoorNavEnv(r_lost_on=True)
+    env = IndoorNavEnv(r_lost_on=False)
     trace = scripted_drive(env, np.array(start), np.array(waypoints), seed=0, max_steps=600)
     corridor = in_corridor(trace.true_pose[:, :2])
     entry = int(np.argmax(corridor))
     threshold = env.config.det_threshold
-    assert corridor.any() and trace.outcome == "lost"
     room = trace.det_covariance[:entry - 20]         # until 1 m short of the corridor
-    assert len(room) > 40 and np.median(room) < threshold / 5 and np.all(room < threshold)
+    assert corridor.sum() > 100 and len(room) > 40
+    assert np.median(room) < threshold / 5 and np.mean(room > threshold) < 0.05   # rare one-step spikes
+    assert first_run(room > threshold, env.config.lost_patience) is None             # never lost in the room
     assert np.median(trace.det_covariance[corridor]) > threshold
-    assert trace.true_pose[-1, 1] > 6.0              # lost inside the corridor, not in the room
+    assert np.mean(trace.det_covariance[corridor] > threshold) > 0.7
+    # with r_lost on, the same drive ends "lost" at the corridor's entrance, not in the room
+    lost = scripted_drive(IndoorNavEnv(r_lost_on=True), np.array(start), np.array(waypoints), seed=0)
+    assert lost.outcome == "lost" and lost.true_pose[-1, 1] > 6.0
+    assert len(lost.pose_error) < entry + 20 and lost.pose_error[-1] < 0.2
 
 
 def test_a_start_or_goal_inside_a_wall_is_refused():
@@ -198,3 +204,15 @@ def test_render_frame_and_a_user_building():
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert (frame == 0).all(axis=2).any()                      # walls drawn in black
+
+
+def test_one_pass_map_write_equals_add_segments_on_every_level():
+    env = IndoorNavEnv()
+    env.reset(seed=2)
+    pieces = scan_segments(env.estimated_pose, env._scan(env.true_pose), env.config.scan_gap_factor)
+    fast, slow = env._new_map(), env._new_map()
+    write_segments(fast, pieces)
+    for grid in slow.levels:
+        grid.add_segments(pieces)
+    for a, b in zip(fast.levels, slow.levels):
+        assert np.allclose(a.values, b.values, atol=1e-12, rtol=0) and a.values.max() > 0.9
