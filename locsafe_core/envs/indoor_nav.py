@@ -223,13 +223,16 @@ def scan_segments(pose: np.ndarray, scan: LidarScan, gap_factor: float) -> np.nd
     neighbour joined is kept as a point (a zero-length piece).
     """
     r, a, valid = scan.ranges, scan.angles, scan.valid
-    xy = transform_points(pose, np.stack([r * np.cos(a), r * np.sin(a)], axis=1))
-    nxt = np.roll(np.arange(len(r)), -1)
-    spacing = scan.angles[1] - scan.angles[0] if len(a) > 1 else 2 * np.pi
-    gap = np.hypot(xy[nxt, 0] - xy[:, 0], xy[nxt, 1] - xy[:, 1])
+    n = len(r)
+    c, s = np.cos(pose[2] + a), np.sin(pose[2] + a)
+    x, y = pose[0] + r * c, pose[1] + r * s
+    nxt = np.arange(1, n + 1) % n
+    spacing = a[1] - a[0] if n > 1 else 2 * np.pi
+    gap = np.hypot(x[nxt] - x, y[nxt] - y)
     joined = valid & valid[nxt] & (gap < np.maximum(0.15, gap_factor * np.minimum(r, r[nxt]) * spacing))
-    alone = valid & ~joined & ~np.roll(joined, 1)
-    return np.vstack([np.hstack([xy[joined], xy[nxt][joined]]), np.hstack([xy[alone], xy[alone]])])
+    alone = valid & ~joined & ~joined[np.arange(-1, n - 1)]
+    return np.concatenate([np.stack([x[joined], y[joined], x[nxt][joined], y[nxt][joined]], axis=1),
+                           np.stack([x[alone], y[alone], x[alone], y[alone]], axis=1)])
 
 
 _NEIGHBOURS = np.array([(i, j) for j in (-1, 0, 1) for i in (-1, 0, 1)])
