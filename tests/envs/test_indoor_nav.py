@@ -216,3 +216,14 @@ def test_one_pass_map_write_equals_add_segments_on_every_level():
         grid.add_segments(pieces)
     for a, b in zip(fast.levels, slow.levels):
         assert np.allclose(a.values, b.values, atol=1e-12, rtol=0) and a.values.max() > 0.9
+
+
+def test_unseen_niche_passage_is_safe_and_its_corridor_is_not():
+    env = IndoorNavEnv(r_lost_on=False, building="unseen-1", max_steps=3000)
+    threshold, patience = env.config.det_threshold, env.config.lost_patience
+    niche = scripted_drive(env, np.array([3.5, 4.2, 0.0]), np.array([(5.5, 4.2), (13.5, 4.2), (16.0, 3.0)]))
+    assert niche.outcome == "success" and niche.pose_error.max() < 0.1
+    assert first_run(niche.det_covariance > threshold, patience) is None
+    corridor = scripted_drive(env, np.array([3.5, 1.2, 0.0]), np.array([(5.5, 1.2), (13.5, 1.2), (16.0, 1.8)]))
+    lost = first_run(corridor.det_covariance > threshold, patience)
+    assert lost is not None and 6.0 < corridor.true_pose[lost, 0] < 13.0   # flagged inside the corridor
