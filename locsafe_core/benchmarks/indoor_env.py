@@ -31,17 +31,16 @@ from ..envs.indoor_nav import IndoorNavEnv, scripted_drive
 from ..sim.lidar import LidarScan
 from ..slam.scan_matcher import ScanMatchResult
 
-#: Scripted routes through the training building: ``(start pose, waypoints, region)``;
-#: a route's steps count as ``region`` once the true position is inside its box.
+#: Scripted routes through the training building: ``(start pose, waypoints)``; a step counts
+#: as a corridor step when :func:`in_corridor` says so.
 ROUTES = {
-    "corridor 0 deg": ((1.5, 5.0, 0.0), [(5.5, 5.0), (16.5, 5.0), (19.0, 3.0)], (7.0, 4.4, 15.0, 5.6)),
-    "corridor 45 deg": ((1.5, 3.5, 0.8), [(2.8, 5.8), (10.2, 13.2), (11.0, 15.5)], None),
-    "corridor 20 deg": ((18.0, 3.0, 1.6), [(18.2, 6.0), (15.6, 13.0), (15.0, 15.5)], None),
+    "corridor 0 deg": ((1.5, 5.0, 0.0), [(5.5, 5.0), (16.5, 5.0), (19.0, 3.0)]),
+    "corridor 45 deg": ((1.5, 3.5, 0.8), [(2.8, 5.8), (10.2, 13.2), (11.0, 15.5)]),
+    "corridor 20 deg": ((18.0, 3.0, 1.6), [(18.2, 6.0), (15.6, 13.0), (15.0, 15.5)]),
     "rooms and halls": ((2.6, 2.5, -1.2), [(2.7, 1.0), (1.6, 0.3), (1.6, -2.2), (3.5, -2.3), (6.5, -3.6),
                                            (9.5, -2.7), (12.5, -3.6), (15.5, -2.5), (18.5, -3.8), (20.4, -2.5),
                                            (20.4, 0.5), (21.0, 2.2), (23.2, 3.0), (24.8, 5.0), (24.0, 7.8),
-                                           (24.6, 10.4), (23.8, 13.0), (23.6, 15.5), (21.0, 15.5), (18.5, 15.5)],
-                        None),
+                                           (24.6, 10.4), (23.8, 13.0), (23.6, 15.5), (21.0, 15.5), (18.5, 15.5)]),
 }
 
 
@@ -81,7 +80,7 @@ def calibrate(seeds: int = 2) -> list[dict]:
     env = IndoorNavEnv(r_lost_on=False, max_steps=5000)
     c = env.config
     rows = []
-    for name, (start, waypoints, _) in ROUTES.items():
+    for name, (start, waypoints) in ROUTES.items():
         for seed in range(seeds):
             trace = scripted_drive(env, np.array(start), np.array(waypoints), seed=seed, max_steps=1500)
             det = trace.det_covariance

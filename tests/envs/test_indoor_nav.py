@@ -63,7 +63,7 @@ def test_scan_matcher_tracks_the_true_pose_over_a_room_drive():
 
 
 def test_det_c_is_over_the_threshold_in_the_corridor_and_under_it_in_the_room():
-    start, waypoints, _ = ROUTES["corridor 45 deg"]
+    start, waypoints = ROUTES["corridor 45 deg"]
     env = IndoorNavEnv(r_lost_on=False)
     trace = scripted_drive(env, np.array(start), np.array(waypoints), seed=0, max_steps=600)
     corridor = in_corridor(trace.true_pose[:, :2])
