@@ -281,7 +281,11 @@ def training_building() -> SegmentMap:
     b = _Room(16, 0, 22, 6, clutter=[rectangle((17.5, 1.3), (1.0, 0.5), -0.3), rectangle((20.3, 4.0), (0.6, 0.6), 0.6),
                                      *_pillars([(18.8, 3.4)]), rectangle((16.7, 2.9), (0.8, 0.6))])
     c = _Room(7, 13, 22, 18, clutter=[rectangle((9.0, 16.2), (1.0, 0.6), 0.2), rectangle((12.6, 15.0), (0.5, 0.5)),
-                                      rectangle((19.8, 16.4), (0.8, 0.8), 0.5), *_pillars([(17.2, 14.6), (14.5, 16.8)])])
+                                      rectangle((19.8, 16.4), (0.8, 0.8), 0.5), *_pillars([(17.2, 14.6), (14.5, 16.8)]),
+                                      rectangle((11.5, 17.5), (0.6, 0.5)), rectangle((13.5, 13.5), (0.5, 0.5), 0.4),
+                                      rectangle((18.5, 13.5), (0.6, 0.4)), rectangle((16.5, 17.5), (0.8, 0.4)),
+                                      rectangle((20.8, 13.8), (0.4, 0.6)), rectangle((7.6, 14.8), (0.4, 0.8)),
+                                      *_pillars([(11.0, 14.3)])])
     south = _Room(0, -5, 22, -1.5, clutter=[
         *_pillars([(3.5, -3.2), (6.5, -2.6), (9.5, -3.8), (12.5, -2.5), (15.5, -3.5), (18.5, -2.8)], 0.4),
         rectangle((5.0, -4.4), (0.8, 0.6), 0.3), rectangle((11.0, -4.5), (1.2, 0.5)),
@@ -326,12 +330,19 @@ def unseen_buildings() -> tuple[SegmentMap, SegmentMap, SegmentMap]:
         _corridor(a, "east", b, "west", (5, 4.2), 0.0, width=1.4, niches=0.4),
     ])
     # 2
-    a = _Room(0, -2, 6, 5, clutter=[rectangle((2.0, 2.0), (0.8, 0.8), 0.5), *_pillars([(4.5, 3.8)])])
-    b = _Room(14, -2, 20, 7, clutter=[rectangle((18.0, 3.5), (1.0, 0.6)), *_pillars([(16.0, 1.0)])])
-    c = _Room(0, 13, 7, 18, clutter=[rectangle((2.5, 15.5), (1.2, 0.5), 0.3), *_pillars([(5.5, 16.5)])])
+    a = _Room(0, -2, 6, 5, clutter=[rectangle((2.0, 2.0), (0.8, 0.8), 0.5), *_pillars([(4.5, 3.8), (3.2, 0.2)]),
+                                    rectangle((4.8, -1.2), (0.6, 0.6), 0.3), rectangle((0.8, 3.8), (0.5, 0.9))])
+    b = _Room(14, -2, 20, 7, clutter=[rectangle((18.0, 3.5), (1.0, 0.6)), *_pillars([(16.0, 1.0), (17.0, -1.2)]),
+                                      rectangle((15.5, 6.5), (0.8, 0.4)), rectangle((19.0, 0.0), (0.6, 0.8), 0.4),
+                                      rectangle((17.5, 6.2), (0.5, 0.5)), *_pillars([(18.6, 2.0), (15.2, 2.8)])])
+    c = _Room(0, 13, 7, 18, clutter=[rectangle((2.5, 15.5), (1.2, 0.5), 0.3), *_pillars([(5.5, 16.5), (1.0, 17.2)]),
+                                     rectangle((6.2, 14.0), (0.5, 0.5)), rectangle((4.0, 17.4), (0.8, 0.4))])
     hall = _Room(-6, -1, -1.5, 18, clutter=[*_pillars([(-3.5, 1.5), (-4.8, 4.5), (-2.6, 7.5), (-4.2, 10.5),
                                                        (-2.8, 13.5), (-4.6, 16.0)], 0.4),
-                                            rectangle((-5.5, 6.0), (0.5, 0.8)), rectangle((-2.0, 11.8), (0.5, 0.6))])
+                                            rectangle((-5.5, 6.0), (0.5, 0.8)), rectangle((-2.0, 11.8), (0.5, 0.6)),
+                                            rectangle((-5.6, 9.2), (0.4, 0.6)), rectangle((-5.6, 13.0), (0.4, 0.8)),
+                                            rectangle((-5.6, 2.6), (0.4, 0.6)), rectangle((-1.9, 4.0), (0.4, 0.6)),
+                                            rectangle((-1.9, 8.6), (0.4, 0.8)), rectangle((-3.5, 17.5), (0.8, 0.4))])
     u2 = _assemble("unseen 2: wide diagonal", [a, b, c, hall], [
         _corridor(a, "east", b, "west", (6, 0.2), 30.0, width=1.6),
         _corridor(a, "north", c, "south", (3.0, 5), 90.0),
@@ -340,11 +351,15 @@ def unseen_buildings() -> tuple[SegmentMap, SegmentMap, SegmentMap]:
     ])
     # 3
     a = _Room(0, 0, 9, 8, clutter=[rectangle((2.0, 2.0), (1.0, 0.6), 0.3), rectangle((6.5, 6.0), (0.8, 0.8), 0.7),
-                                   *_pillars([(4.5, 4.5), (7.5, 2.0)])])
+                                   *_pillars([(4.5, 4.5), (7.5, 2.0), (2.5, 5.0), (6.0, 3.0)]),
+                                   rectangle((1.5, 7.2), (0.8, 0.5)), rectangle((4.5, 7.4), (0.6, 0.4)),
+                                   rectangle((8.3, 7.0), (0.5, 0.6)), rectangle((6.5, 0.6), (0.8, 0.4))])
     b = _Room(19, 3, 23, 7, clutter=[rectangle((21.5, 5.8), (0.6, 0.6)), *_pillars([(20.5, 4.2)])])
     detour = _Room(0, -6, 23, -2, clutter=[*_pillars([(3.0, -4.0), (6.0, -3.0), (9.0, -4.6), (12.0, -3.2),
                                                       (15.0, -4.2), (18.0, -3.0), (21.0, -4.4)], 0.4),
-                                           rectangle((7.5, -5.4), (1.0, 0.5)), rectangle((16.5, -2.5), (0.8, 0.5))])
+                                           rectangle((7.5, -5.4), (1.0, 0.5)), rectangle((16.5, -2.5), (0.8, 0.5)),
+                                           rectangle((13.5, -5.6), (0.6, 0.4)), rectangle((19.5, -5.6), (0.8, 0.4)),
+                                           rectangle((4.5, -5.6), (0.6, 0.4)), rectangle((10.5, -2.4), (0.6, 0.4))])
     u3 = _assemble("unseen 3: narrow 10 degrees", [a, b, detour], [
         _corridor(a, "east", b, "west", (9, 3.4), 10.0, width=1.0),
         _corridor(a, "south", detour, "north", (4.0, 0), -90.0),
