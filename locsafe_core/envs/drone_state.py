@@ -234,10 +234,8 @@ def rotor_speed_command(action: Any, params: QuadrotorParams = FLIGHTMARE_QUADRO
 
 
 def hold_command(sim: Quadrotor, state: np.ndarray, command: np.ndarray, substeps: int) -> np.ndarray:
-    """The state after ``command`` is held over ``substeps`` dynamics steps."""
-    for _ in range(substeps):
-        state = sim.step(state, command)
-    return state
+    """The state after ``command`` is held over ``substeps`` dynamics steps (:meth:`Quadrotor.hold`)."""
+    return sim.hold(state, command, substeps)
 
 
 def distance(goal: np.ndarray, position: np.ndarray) -> np.ndarray:

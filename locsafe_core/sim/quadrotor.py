@@ -395,6 +395,22 @@ class Quadrotor:
         x, u, sqrt, batch, single = _inputs(state, motor_command, self._limits)
         return _assemble(self._integrate(x, u, self._k, self.dt, sqrt), batch, single)
 
+    def hold(self, state: np.ndarray, motor_command: np.ndarray, steps: int) -> np.ndarray:
+        """The state ``steps * dt`` seconds later under ``motor_command`` held throughout:
+        the same numbers as ``steps`` calls of :meth:`step`, without converting the state
+        to and from its component form between them (a policy that acts every ``k``
+        integration steps, as Chapter 5's GT-state-based agent does, holds its command so).
+        A state that turns non-finite on the way is a ``ValueError``."""
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
+        x, u, sqrt, batch, single = _inputs(state, motor_command, self._limits)
+        for _ in range(int(steps)):
+            x = self._integrate(x, u, self._k, self.dt, sqrt)
+        out = _assemble(x, batch, single)
+        if not np.all(np.isfinite(out)):
+            raise ValueError(f"the state turned non-finite while holding motor_command for {steps} steps")
+        return out
+
     def rollout(self, state: np.ndarray, commands: np.ndarray) -> np.ndarray:
         """States after each of ``T`` commands: ``commands`` ``(T, ..., 4)`` -> ``(T + 1, ..., 17)``,
         the first row being ``state`` itself."""

@@ -407,3 +407,18 @@ def test_allocation_rows_as_evaluated_equal_the_matrix_product_per_mass_and_iner
             np.testing.assert_allclose(row(list(squared)), expected, rtol=1e-12, atol=1e-18)
     generic = qd._Row.of(np.array([1.0, -2.0, 0.5, 0.0]))
     assert not generic.plus and generic(list(squared)) == pytest.approx(squared[0] - 2 * squared[1] + 0.5 * squared[2])
+
+
+@pytest.mark.parametrize("n", [None, 5])
+def test_hold_equals_repeated_steps(n):
+    """Holding a command for k steps gives exactly the numbers of k calls of step()."""
+    rng = np.random.default_rng(3)
+    sim = Quadrotor()
+    state = hover_state(FLIGHTMARE_QUADROTOR, n=n) if n else hover_state(FLIGHTMARE_QUADROTOR)
+    command = FLIGHTMARE_QUADROTOR.hover_motor_speed * (1.0 + 0.1 * rng.standard_normal(state.shape[:-1] + (4,)))
+    stepped = state
+    for _ in range(10):
+        stepped = sim.step(stepped, command)
+    np.testing.assert_array_equal(sim.hold(state, command, 10), stepped)
+    with pytest.raises(ValueError, match="steps must be"):
+        sim.hold(state, command, 0)
