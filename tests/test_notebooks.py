@@ -26,6 +26,10 @@ PENDING: dict[str, str] = {
     **{i: "Chapter 4b (indoor lidar navigation)" for i in (
         "fig4.3", "fig4.4", "fig4.13", "fig4.14", "fig4.15", "fig4.16", "fig4.17",
         "fig4.18", "fig4.19", "fig4.20", "fig4.21", "fig4.22")},
+    # Chapter 6a (the task and the state-based teacher) stands; 6b (the vision student) is to come.
+    **{i: "Chapter 6b (vision-based student, teacher-student PPO)" for i in (
+        "fig6.2", "fig6.4", "fig6.8", "table6.2", "fig6.13", "fig6.14", "fig6.15", "fig6.16", "fig6.17",
+        "fig6.18", "fig6.19", "fig6.20", "fig6.21", "fig6.22", "fig6.23", "fig6.24", "fig6.25", "table6.3")},
 }
 
 NOTEBOOK_TIMES: dict[str, float] = {}

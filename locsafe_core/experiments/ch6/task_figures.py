@@ -93,17 +93,18 @@ def geometry_figure(env: TrackingEnv, *, view_radius: float | None = None) -> pl
     top.plot([], [], color="tab:green", ls="--", label=f"d_l = {c.d_lower:g} m")
     top.plot([], [], color="tab:green", ls="-", label=f"d_u = {c.d_upper:g} m")
     top.plot(*zip(p[:2], pt[:2]), color="0.3", ls=":", lw=1.2, label="line of sight")
-    axis_len = 0.4 * c.d_upper
+    axis_len = 0.6 * c.spawn_distance
     for column, name, colour in ((2, "z_C", "tab:blue"), (0, "x_C", "tab:purple")):
         v = rot[:2, column]
         v = v / max(float(np.linalg.norm(v)), 1e-9) * axis_len
         top.annotate("", xy=p[:2] + v, xytext=p[:2], arrowprops=dict(arrowstyle="-|>", color=colour, lw=1.6))
-        top.text(*(p[:2] + 1.12 * v), name, color=colour, fontsize=10, ha="center", va="center")
+        top.annotate(name, xy=p[:2] + v, xytext=(-4, -14) if column == 0 else (-22, 6), textcoords="offset points",
+                     color=colour, fontsize=10)
     top.plot(*p[:2], marker="o", color=TRACKER_COLOUR, ms=8, ls="", label="tracker")
     top.plot(*pt[:2], marker="s", color=TARGET_COLOUR, ms=7, ls="", label="target")
     top.set(xlim=(p[0] - reach, p[0] + reach), ylim=(p[1] - reach, p[1] + reach), aspect="equal",
             xlabel="x (m, world)", ylabel="y (m, world)", title="(a) top view")
-    top.legend(fontsize=8, loc="upper left", framealpha=0.9)
+    top.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3)
     top.grid(alpha=0.3)
 
     # side view: horizontal coordinate s along the optical axis' ground projection, z up
@@ -111,11 +112,21 @@ def geometry_figure(env: TrackingEnv, *, view_radius: float | None = None) -> pl
     lateral = np.array([-heading[1], heading[0]])
     rel = world.centres[:, :2] - p[:2]
     s_c, l_c = rel @ heading, rel @ lateral
+    in_view = (s_c + world.radii > 0) & (np.abs(l_c) <= np.maximum(s_c, 0.0) * math.tan(0.5 * cam.alpha)
+                                          + world.radii)
+    shown = {"cut": False, "projected": False}
     for i in near:
         if abs(l_c[i]) < world.radii[i]:
             r_cut = math.sqrt(world.radii[i] ** 2 - l_c[i] ** 2)
             side.add_patch(Circle((s_c[i], world.centres[i, 2]), r_cut, facecolor=SPHERE_FACE,
-                                  edgecolor=SPHERE_EDGE, lw=1.2))
+                                  edgecolor=SPHERE_EDGE, lw=1.2,
+                                  label=None if shown["cut"] else "sphere cut by this plane"))
+            shown["cut"] = True
+        elif in_view[i]:
+            side.add_patch(Circle((s_c[i], world.centres[i, 2]), float(world.radii[i]), fill=False,
+                                  edgecolor=SPHERE_EDGE, ls="--", lw=1.0,
+                                  label=None if shown["projected"] else "sphere in the horizontal FOV, off this plane"))
+            shown["projected"] = True
     forward = rot[:, 2]
     pitch = math.atan2(forward[2], math.hypot(forward[0], forward[1]))
     half_v = 0.5 * cam.beta
@@ -137,6 +148,8 @@ def geometry_figure(env: TrackingEnv, *, view_radius: float | None = None) -> pl
              xlabel="along the optical axis (m)", ylabel="z (m)",
              title=f"(b) side view, vertical FOV β = {math.degrees(cam.beta):.1f}°")
     side.grid(alpha=0.3)
+    if any(shown.values()):
+        side.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     fig.suptitle("Fig 6.3: task geometry of one state (spheres within the camera range shown)", fontsize=11)
     return fig
 
@@ -485,11 +498,15 @@ def tracking_figure(record: dict[str, Any], *, instants: int = 5, title: str = "
     ax.add_patch(Circle(record["goal"], c.goal_radius, fill=False, edgecolor="tab:green", lw=2, label="target's goal"))
     if len(p):
         picks = np.unique(np.linspace(0, len(p) - 1, instants).round().astype(int))
+        labelled: list[np.ndarray] = []
         for j, i in enumerate(picks):
             _fov_wedge(ax, p[i], float(yaw[i]), 0.5 * c.camera.alpha, c.d_upper, facecolor="tab:blue", alpha=0.1,
                        edgecolor="tab:blue", lw=0.6, label="tracker FOV (to d_u)" if j == 0 else None)
             ax.plot(*zip(p[i, :2], pt[i, :2]), color="0.4", ls=":", lw=1)
-            ax.text(*p[i, :2], f" {record['time'][i]:.1f} s", fontsize=7.5, color=TRACKER_COLOUR, va="bottom")
+            ax.plot(*p[i, :2], marker=".", color=TRACKER_COLOUR, ms=6)
+            if all(np.linalg.norm(p[i, :2] - q) > 0.5 * c.d_upper for q in labelled):
+                ax.text(*p[i, :2], f" {record['time'][i]:.1f} s", fontsize=7.5, color=TRACKER_COLOUR, va="top")
+                labelled.append(p[i, :2])
         ax.plot(pt[:, 0], pt[:, 1], color=TARGET_COLOUR, lw=1.6, label="target path")
         ax.plot(p[:, 0], p[:, 1], color=TRACKER_COLOUR, lw=1.6, label="tracker path")
         ax.plot(*p[-1, :2], marker="o", color=TRACKER_COLOUR, ms=6, ls="")
@@ -517,7 +534,7 @@ def angles_trace_figure(record: dict[str, Any], *, title: str = "a tracking run"
     ground speeds (m/s) and (c) the tracker-target distance against the band ``[d_l, d_u]``."""
     c: TrackingConfig = record["config"]
     t = record["time"]
-    fig, axes = plt.subplots(3, 1, figsize=(8.5, 7.6), sharex=True, layout="constrained")
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7.6), sharex=True, layout="constrained")
     a, b, d = axes
     a.plot(t, np.degrees(record["gamma"]), color="tab:orange", lw=1.5, label="γ (horizontal)")
     a.plot(t, np.degrees(record["psi"]), color="tab:purple", lw=1.5, label="ψ (vertical)")
@@ -537,6 +554,6 @@ def angles_trace_figure(record: dict[str, Any], *, title: str = "a tracking run"
     d.set(ylabel="distance (m)", xlabel="time (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right", ncol=2)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     a.set_title(f"{title}: {_outcome_text(record)}", fontsize=10.5)
     return fig
