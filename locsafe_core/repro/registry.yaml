@@ -80,12 +80,12 @@ chapter6:   # chapters/ch6_tracking
   - {id: fig6.6, kind: diagram, shows: "occlusion test: line of sight vs inflated sphere, behind-camera case"}
   - {id: fig6.7, kind: plot, shows: "(a) rendered colour view (b) depth image of the same scene"}
   - {id: fig6.8, kind: diagram, shows: "vision networks: 3 conv + FC extractor shared by actor and critic, concatenated with state"}
-  - {id: table6.1, kind: table, thesis: {steps: [7.5e5, 2.25e6, 5.0e7], mean_episode_length: [41.34, 306.90, 473.80], mean_reward: [-11.47, -14.89, -1.27]}}
+  - {id: table6.1, kind: table, thesis: {steps: [750000.0, 2250000.0, 50000000.0], mean_episode_length: [41.34, 306.90, 473.80], mean_reward: [-11.47, -14.89, -1.27]}}
   - {id: fig6.9, kind: plot, shows: "top view of an episode layout: spheres, target goal, start points"}
   - {id: fig6.10, kind: plot, shows: "teacher average training reward, dip then rise to about -1.5"}
   - {id: fig6.11, kind: trajectory, shows: "trained teacher tracking"}
   - {id: fig6.12, kind: plot, shows: "teacher: gamma and psi near zero over the episode"}
-  - {id: table6.2, kind: table, thesis: {steps: [4.25e5, 7.0e5, 2.0e6], mean_episode_length: [37.5, 128.04, 16.84], mean_reward: [-12.25, -18.53, -10.05]}}
+  - {id: table6.2, kind: table, thesis: {steps: [425000.0, 700000.0, 2000000.0], mean_episode_length: [37.5, 128.04, 16.84], mean_reward: [-12.25, -18.53, -10.05]}}
   - {id: fig6.13, kind: plot, shows: "vision-standard (two visibility weights, w=1 and w=0.1) stuck near -10; vision-student rising to about -1.5"}
   - {id: fig6.14, kind: trajectory, shows: "vision-standard stage 1: short episode, target escapes"}
   - {id: fig6.15, kind: plot, shows: "stage 1 speed: tracker slower than target"}

@@ -49,8 +49,9 @@ class GTStateConfig:
 
 GT_STATE_BUDGETS = BudgetTable(
     smoke=GTStateConfig(total_steps=1_024, n_envs=8, env=DroneStateConfig(max_time=2.0),
-                        ppo=PPOSettings(n_steps=64, batch_size=512, n_epochs=2)),
-    ci=GTStateConfig(total_steps=200_000, n_envs=64, ppo=PPOSettings(n_steps=128, batch_size=2048, n_epochs=4)),
+                        ppo=PPOSettings(n_steps=64, batch_size=512, n_epochs=2, ent_coef=0.0)),
+    ci=GTStateConfig(total_steps=200_000, n_envs=64,
+                     ppo=PPOSettings(n_steps=128, batch_size=2048, n_epochs=4, ent_coef=0.0)),
     paper=GTStateConfig(),
 )
 

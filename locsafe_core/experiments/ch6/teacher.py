@@ -50,8 +50,9 @@ class TeacherConfig:
 
 TEACHER_BUDGETS = BudgetTable(
     smoke=TeacherConfig(total_steps=1_024, n_envs=8, env=TrackingConfig(max_time=2.0),
-                        ppo=PPOSettings(n_steps=64, batch_size=512, n_epochs=2)),
-    ci=TeacherConfig(total_steps=100_000, ppo=PPOSettings(n_steps=128, batch_size=2048, n_epochs=4)),
+                        ppo=PPOSettings(n_steps=64, batch_size=512, n_epochs=2, ent_coef=0.0)),
+    ci=TeacherConfig(total_steps=100_000,
+                     ppo=PPOSettings(n_steps=128, batch_size=2048, n_epochs=4, ent_coef=0.0)),
     paper=TeacherConfig(),
 )
 
