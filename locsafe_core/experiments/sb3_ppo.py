@@ -161,6 +161,29 @@ def run_ppo(make_model: Callable[[VecEnv], PPO], venv: VecEnv, total_steps: int,
     return model, curve, resumed
 
 
+def mlp_policy_kwargs(hidden: tuple[int, ...], log_std_init: float) -> dict[str, Any]:
+    """SB3 ``policy_kwargs`` of the book's continuous-action MLP agents: ``hidden`` layers for
+    the actor and for the critic, tanh, and the initial log standard deviation of the policy."""
+    import torch
+
+    return dict(net_arch=dict(pi=list(hidden), vf=list(hidden)), activation_fn=torch.nn.Tanh,
+                log_std_init=log_std_init)
+
+
+def policy_weights(model: PPO) -> dict[str, Any]:
+    """A detached copy of a trained model's policy weights (what an artifact stores)."""
+    return {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
+
+
+def rebuild_policy(policy_class, env, policy_kwargs: dict[str, Any], weights: dict[str, Any]):
+    """A trained policy of ``policy_class`` (an SB3 policy class) for ``env``'s spaces with
+    ``weights`` loaded, in evaluation mode."""
+    policy = policy_class(env.observation_space, env.action_space, lambda _: 0.0, **policy_kwargs)
+    policy.load_state_dict(weights)
+    policy.set_training_mode(False)
+    return policy
+
+
 class _silent:
     """A progress bar that shows nothing."""
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 
 import matplotlib
 
@@ -29,23 +28,9 @@ def env():
 
 
 @pytest.fixture(scope="module")
-def smoke_teacher(tmp_path_factory):
-    """The smoke-budget teacher, trained once for this module in its own cache."""
-    from locsafe_core.experiments.ch6 import teacher
-    from locsafe_core.repro.experiment import train_or_load
-
-    saved = {k: os.environ.get(k) for k in ("LOCSAFE_CACHE_DIR", "LOCSAFE_PROGRESS")}
-    os.environ["LOCSAFE_CACHE_DIR"] = str(tmp_path_factory.mktemp("ch6-smoke-cache"))
-    os.environ["LOCSAFE_PROGRESS"] = "0"
-    try:
-        res = train_or_load(teacher.TEACHER, "smoke")
-        yield res, teacher.load_policy(res.state, res.config)
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+def smoke_teacher(ch6_smoke_teacher):
+    """The smoke-budget teacher (trained once per session) and its policy."""
+    return ch6_smoke_teacher
 
 
 def _closes(fig) -> plt.Figure:

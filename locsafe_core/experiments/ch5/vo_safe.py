@@ -38,7 +38,7 @@ from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
 from ...rl.features import ImageVectorExtractor
 from ...runtime import configure_torch, seed_everything
-from ..sb3_ppo import PPOSettings, run_ppo
+from ..sb3_ppo import PPOSettings, policy_weights, rebuild_policy, run_ppo
 
 #: The training task: the env's defaults with a pool of 128 training terrains (ours).
 TRAINING_ENV = DroneNavConfig(terrain_pool=128)
@@ -98,7 +98,7 @@ def train(cfg: VOSafeConfig, ctx: TrainContext) -> Artifact:
                                     checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
                                     progress=ctx.progress, desc=f"VO-safe PPO (seed {cfg.seed})")
     venv.close()
-    state = {"policy": {k: v.detach().clone() for k, v in model.policy.state_dict().items()}}
+    state = {"policy": policy_weights(model)}
     from .evaluation import held_out_summary
 
     held_out = held_out_summary(("vo_safe",), state, cfg, ctx.budget)
@@ -112,15 +112,10 @@ VO_SAFE = Experiment(name="ch5.vo_safe", configs=VO_SAFE_BUDGETS, train=train,
 
 
 def load_policy(state: dict[str, Any], cfg: VOSafeConfig):
-    """The trained SB3 policy (an ``ActorCriticPolicy`` in eval mode) from an artifact's state."""
+    """The trained SB3 policy (a ``MultiInputActorCriticPolicy`` in eval mode) from an artifact's state."""
     from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 
-    env = DroneNavEnv(cfg.env)
-    policy = MultiInputActorCriticPolicy(env.observation_space, env.action_space, lambda _: 0.0,
-                                         **policy_kwargs(cfg))
-    policy.load_state_dict(state["policy"])
-    policy.set_training_mode(False)
-    return policy
+    return rebuild_policy(MultiInputActorCriticPolicy, DroneNavEnv(cfg.env), policy_kwargs(cfg), state["policy"])
 
 
 def greedy(policy):

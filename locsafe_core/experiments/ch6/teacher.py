@@ -22,14 +22,13 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
-import torch
 
 from ...envs.tracking import TrackingConfig, TrackingEnv, TrackingVecEnv
 from ...repro.artifacts import Artifact
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
 from ...runtime import configure_torch, seed_everything
-from ..sb3_ppo import PPOSettings, run_ppo
+from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, policy_weights, rebuild_policy, run_ppo
 
 
 @dataclass(frozen=True)
@@ -58,8 +57,7 @@ TEACHER_BUDGETS = BudgetTable(
 
 
 def policy_kwargs(cfg: TeacherConfig) -> dict[str, Any]:
-    return dict(net_arch=dict(pi=list(cfg.hidden), vf=list(cfg.hidden)), activation_fn=torch.nn.Tanh,
-                log_std_init=cfg.log_std_init)
+    return mlp_policy_kwargs(cfg.hidden, cfg.log_std_init)
 
 
 def make_model(cfg: TeacherConfig, venv):
@@ -81,7 +79,7 @@ def train(cfg: TeacherConfig, ctx: TrainContext) -> Artifact:
     model, curve, resumed = run_ppo(lambda v: make_model(cfg, v), venv, cfg.total_steps,
                                     checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
                                     progress=ctx.progress, desc=f"teacher PPO (seed {cfg.seed})")
-    state = {"policy": {k: v.detach().clone() for k, v in model.policy.state_dict().items()}}
+    state = {"policy": policy_weights(model)}
     return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps)},
                     provenance={"resumed_from_checkpoint": resumed})
 
@@ -94,11 +92,7 @@ def load_policy(state: dict[str, Any], cfg: TeacherConfig):
     """The trained SB3 policy (an ``ActorCriticPolicy`` in eval mode) from an artifact's state."""
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-    env = TrackingEnv(cfg.env)
-    policy = ActorCriticPolicy(env.observation_space, env.action_space, lambda _: 0.0, **policy_kwargs(cfg))
-    policy.load_state_dict(state["policy"])
-    policy.set_training_mode(False)
-    return policy
+    return rebuild_policy(ActorCriticPolicy, TrackingEnv(cfg.env), policy_kwargs(cfg), state["policy"])
 
 
 @dataclass(frozen=True)
