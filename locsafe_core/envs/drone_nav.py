@@ -297,6 +297,11 @@ class DroneNavEnv(gym.Env):
         return self._state[POSITION].copy()
 
     @property
+    def flight_time(self) -> float:
+        """Seconds flown in this episode so far."""
+        return float(self._time)
+
+    @property
     def camera(self) -> DownwardCamera:
         """The downward camera that films each move."""
         return self._camera

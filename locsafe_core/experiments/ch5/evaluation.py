@@ -27,7 +27,7 @@ config and the source of the code that flies them.
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -159,7 +159,7 @@ def fly_vo_safe(policy, tasks: Sequence[Task | CustomTask], config: DroneNavConf
     from ...control.cascaded_pid import CascadedPID
     from ...sim.quadrotor import FLIGHTMARE_QUADROTOR, Quadrotor
 
-    config = DroneNavConfig.from_dict({**_fields(config), "terrain_pool": None})
+    config = replace(config, terrain_pool=None)
     sim, controller = Quadrotor(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT), CascadedPID(FLIGHTMARE_QUADROTOR, dt=CONTROL_DT)
     envs = [DroneNavEnv(config) for _ in tasks]
     obs = [env.reset(seed=t.terrain_seed, options=t.options(tuple(config.terrain_size)))[0]
@@ -176,7 +176,7 @@ def fly_vo_safe(policy, tasks: Sequence[Task | CustomTask], config: DroneNavConf
             obs[i] = o
             if terminated or truncated:
                 env = envs[i]
-                episodes[i] = Episode(tasks[i].index, info["outcome"], info["steps"], float(env._time),
+                episodes[i] = Episode(tasks[i].index, info["outcome"], info["steps"], env.flight_time,
                                       info["true_goal_distance"], env.true_path, env.estimated_path)
             else:
                 still.append(i)
@@ -188,7 +188,7 @@ def fly_state_based(policy, tasks: Sequence[Task | CustomTask], state_source: st
                     config: DroneStateConfig = DroneStateConfig()) -> list[Episode]:
     """Fly ``policy`` (an SB3 policy on DroneState's observation, mean action) on every task,
     on the true state (``"true"``) or on VO's (``"vo"``, the calibrated VO)."""
-    config = DroneStateConfig.from_dict({**_fields(config), "state_source": state_source})
+    config = replace(config, state_source=state_source)
     env = DroneStateEnv(config, vo_config=CALIBRATED_VO)
     episodes = []
     for t in tasks:
@@ -205,12 +205,6 @@ def fly_state_based(policy, tasks: Sequence[Task | CustomTask], state_source: st
                                 info["true_goal_distance"], env.true_path if with_vo else np.asarray(path),
                                 env.estimated_path if with_vo else None))
     return episodes
-
-
-def _fields(config) -> dict[str, Any]:
-    from dataclasses import asdict
-
-    return asdict(config)
 
 
 #: The three agents of Table 5.1, in its column order: name -> (trained experiment, state source).
@@ -272,7 +266,6 @@ def table_5_1(results: Sequence[AgentResult]) -> tuple[list[dict[str, Any]], dic
         rates = np.array([r.success_rate for r in mine])
         rmses = [e.rmse for r in mine for e in r.episodes if e.rmse is not None]
         rmse = (float(np.mean(rmses)), float(np.std(rmses))) if rmses else None
-        outcomes = sorted({e.outcome for r in mine for e in r.episodes})
         row = {"agent": agent, "seeds": len(mine), "tasks": len(mine[0].episodes),
                "success_rate": float(rates.mean()), "success_std_over_seeds": float(rates.std()),
                "rmse_m": None if rmse is None else rmse[0], "rmse_std_m": None if rmse is None else rmse[1]}
@@ -280,7 +273,6 @@ def table_5_1(results: Sequence[AgentResult]) -> tuple[list[dict[str, Any]], dic
             row[outcome] = float(np.mean([r.rate(outcome) for r in mine]))
         rows.append(row)
         numbers[agent] = {"success": row["success_rate"], "rmse_m": None if rmse is None else [rmse[0], rmse[1]]}
-        del outcomes
     return rows, numbers
 
 
