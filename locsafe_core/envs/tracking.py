@@ -10,7 +10,7 @@ of occlusion and of collisions.
 
 **Task** (Section 6.3.1). Each episode spawns the target at a fixed position,
 ``target_start = (0, 0)`` (the value ours), altitude 0 m (Section 6.2.2), and
-gives it a goal ``goal_distance`` (10-15 m, ours) away on a uniform bearing.
+gives it a goal ``goal_distance`` (15-20 m, ours) away on a uniform bearing.
 The tracker is spawned ``spawn_distance = 2`` m from the target (Section 6.3.1),
 behind it on the line from the goal, at the target's altitude, level, at rest,
 facing it (the placement ours). ``sphere_count = 20`` spheres (ours) are
@@ -61,10 +61,11 @@ every term in ``info["reward_terms"]`` (:func:`judge`):
 **Termination** (Section 6.3.1): the target at its goal (within
 ``goal_radius = 1`` m, ours; outcome ``"target_arrived"``), a collision
 (``"collision"``), the distance band left (``"distance"``), the altitude bounds
-left (``"altitude"``) or, as a truncation, ``max_time = 15`` s (750 steps,
-ours: the target's 10-15 m at 1.5 m/s take 7-10 s plus detours, so a good
-tracker's episode is ended by the target's arrival, as Table 6.1's average
-length of 474 steps suggests; ``"timeout"``). ``info["outcome"]`` is one of
+left (``"altitude"``) or, as a truncation, ``max_time = 10`` s (500 steps,
+ours: Table 6.1's final mean length of 474 steps points to a limit near 500;
+the target's 15-20 m at 1.5 m/s take 10-13 s, so a good tracker's episode
+runs to the limit, and a mean length within 10% of it means the tracker
+survives; ``"timeout"``). ``info["outcome"]`` is one of
 :data:`OUTCOMES` or ``None``; a collision outranks the distance band, which
 outranks the altitude, which outranks the arrival.
 
@@ -118,6 +119,8 @@ from ..sim.sphere_world import GROUND_Z, SphereWorld, closest_spheres, collides,
 from ..sim.target import TARGET_ALTITUDE, TargetLimits, steering_acceleration, target_step
 
 OUTCOMES = ("target_arrived", "collision", "distance", "altitude", "timeout")
+#: Outcomes that leave the tracker in good order (``info["is_success"]``).
+SUCCESSES = ("target_arrived", "timeout")
 NO_OUTCOME = -1
 TARGET_ARRIVED, COLLISION, DISTANCE, ALTITUDE, TIMEOUT = range(5)
 #: Dynamics and rate-loop step (s), Chapter 5a's.
@@ -151,7 +154,7 @@ class TrackingConfig:
     world_extent: tuple[float, float, float, float] = (-20.0, 20.0, -20.0, 20.0)  # m, ours
     clearance: float = 1.5                             # m kept free round start, goal, spawn, ours
     target_start: tuple[float, float] = (0.0, 0.0)     # fixed (Section 6.3.1), value ours
-    goal_distance: tuple[float, float] = (10.0, 15.0)  # m, ours
+    goal_distance: tuple[float, float] = (15.0, 20.0)  # m, ours
     goal_radius: float = 1.0                           # m, ours
     target_speed: float = 1.5                          # cruise (m/s), ours (TargetLimits)
     spawn_distance: float = 2.0                        # m, Section 6.3.1
@@ -173,7 +176,7 @@ class TrackingConfig:
     body_rate_limit: tuple[float, float, float] = (3.0, 3.0, 2.0)  # rad/s at |a| = 1, ours
     policy_dt: float = 0.02                            # s per action (50 Hz), ours
     control_dt: float = CONTROL_DT                     # s, Chapter 5a's
-    max_time: float = 15.0                             # s before truncation, ours
+    max_time: float = 10.0                             # s before truncation, ours
 
     def __post_init__(self) -> None:
         if self.observation not in ("teacher", "student"):
@@ -238,7 +241,7 @@ class TrackingConfig:
 
     @property
     def max_steps(self) -> int:
-        """Policy steps before truncation (750 for 15 s at 50 Hz)."""
+        """Policy steps before truncation (500 for 10 s at 50 Hz)."""
         return max(1, int(math.floor(self.max_time / self.policy_dt + 1e-9)))
 
     @property
@@ -475,8 +478,8 @@ class TrackingEnv(gym.Env):
     image and state in, ``[f_T, w_x, w_y, w_z]`` out, at 50 Hz.
 
     ``config`` and keyword ``overrides`` give :class:`TrackingConfig`'s fields. ``info`` holds
-    ``reward_terms``, ``outcome``, ``is_success`` (the target arrived with the tracker in good
-    order), ``gamma`` and ``psi`` (rad, Fig 6.5), ``distance`` (m), ``occluded``, the tracker's
+    ``reward_terms``, ``outcome``, ``is_success`` (the episode ended with the tracker in good
+    order: the target arrived or time ran out), ``gamma`` and ``psi`` (rad, Fig 6.5), ``distance`` (m), ``occluded``, the tracker's
     position, velocity and ZYX ``tracker_euler`` (rad), the target's position and velocity (for
     Figs 6.12, 6.15 and 6.18), the ``goal``, ``steps`` and ``time`` (s). :meth:`camera_view` gives
     Fig 6.7's colour and depth views."""
@@ -527,7 +530,7 @@ class TrackingEnv(gym.Env):
 
     def _info(self, verdict: Judgement, outcome: str | None) -> dict[str, Any]:
         t = self._target[0]
-        return {"reward_terms": verdict.terms(), "outcome": outcome, "is_success": outcome == "target_arrived",
+        return {"reward_terms": verdict.terms(), "outcome": outcome, "is_success": outcome in SUCCESSES,
                 "gamma": float(verdict.gamma[0]), "psi": float(verdict.psi[0]),
                 "distance": float(verdict.distance[0]), "occluded": bool(verdict.occluded[0]),
                 "tracker_position": self._state[POSITION].copy(), "tracker_velocity": self._state[VELOCITY].copy(),
@@ -688,7 +691,7 @@ class TrackingVecEnv(ArrayVecEnv):
         for i in finished:
             code = int(verdict.code[i])
             terminal = ({k: v[i].copy() for k, v in obs.items()} if isinstance(obs, dict) else obs[i].copy())
-            infos[i].update(outcome=OUTCOMES[code], is_success=code == TARGET_ARRIVED, terminal_observation=terminal,
+            infos[i].update(outcome=OUTCOMES[code], is_success=code in (TARGET_ARRIVED, TIMEOUT), terminal_observation=terminal,
                             reward_terms=verdict.terms(int(i)))
             infos[i]["TimeLimit.truncated"] = code == TIMEOUT
             self._begin(int(i), None, {})

@@ -225,8 +225,10 @@ def _pursuit(env: TrackingEnv, gap: float = 2.0) -> np.ndarray:
     return np.clip(np.concatenate([[a0], rates / np.array(env.config.body_rate_limit)]), -1.0, 1.0)
 
 
-def test_a_scripted_pursuit_tracks_the_target_to_its_goal():
-    env = TrackingEnv()
+@pytest.mark.parametrize("max_time, outcome", [(15.0, "target_arrived"), (None, "timeout")])
+def test_a_scripted_pursuit_tracks_the_target_to_its_goal_or_to_the_time_limit(max_time, outcome):
+    # the default 10 s limit ends before the target's 15-20 m drive: a good tracker runs to it
+    env = TrackingEnv() if max_time is None else TrackingEnv(max_time=max_time)
     for seed in (0, 3):
         env.reset(seed=seed)
         total = 0.0
@@ -235,7 +237,7 @@ def test_a_scripted_pursuit_tracks_the_target_to_its_goal():
             total += reward
             if terminated or truncated:
                 break
-        assert info["outcome"] == "target_arrived" and info["is_success"]
+        assert info["outcome"] == outcome and info["is_success"]
         assert total > -1.0 and abs(info["gamma"]) < 0.2
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from locsafe_core.envs.tracking import TrackingEnv
-from locsafe_core.experiments.ch6 import teacher
+from locsafe_core.experiments.ch6 import evaluation, teacher
 from locsafe_core.repro.experiment import train_or_load
 
 
@@ -19,6 +19,16 @@ def test_smoke_teacher_trains_and_its_policy_acts():
     obs, _ = TrackingEnv(res.config.env).reset(seed=0)
     action, _ = policy.predict(obs, deterministic=True)
     assert action.shape == (4,) and np.all(np.abs(action) <= 1.0 + 1e-6)
+    held = res.metrics["held_out"]
+    assert held["tasks"] == evaluation.EVAL_TASKS.pick("smoke") and sum(held["outcomes"].values()) == held["tasks"]
+    again = evaluation.fly(policy, res.config.env, held["tasks"])   # deterministic: the recorded returns
+    np.testing.assert_allclose(again.returns, held["returns"], rtol=1e-6)
+    assert np.all((again.lengths >= 1) & (again.lengths <= res.config.env.max_steps))
+
+
+def test_evaluation_rejects_a_bad_task_count():
+    with pytest.raises(ValueError, match="n_tasks"):
+        evaluation.fly(None, TrackingEnv().config, 0)
 
 
 def test_pick_stages_follows_the_written_rule():

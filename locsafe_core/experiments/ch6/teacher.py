@@ -28,6 +28,7 @@ from ...repro.artifacts import Artifact
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
 from ...runtime import configure_torch, seed_everything
+from . import evaluation
 from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, policy_weights, rebuild_policy, run_ppo
 
 
@@ -80,7 +81,9 @@ def train(cfg: TeacherConfig, ctx: TrainContext) -> Artifact:
                                     checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
                                     progress=ctx.progress, desc=f"teacher PPO (seed {cfg.seed})")
     state = {"policy": policy_weights(model)}
-    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps)},
+    held_out = evaluation.held_out(model.policy, cfg.env, ctx.budget)
+    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps),
+                                          "held_out": held_out},
                     provenance={"resumed_from_checkpoint": resumed})
 
 

@@ -1,0 +1,40 @@
+"""Re-evaluating a committed Chapter 6 teacher gives the held-out mean return it recorded.
+
+The flights are deterministic (fixed task seeds, mean actions, one torch
+thread), so on the machine that trained a teacher the returns match exactly;
+on another the mean must lie within three standard errors of the recorded one
+(:func:`locsafe_core.repro.reevaluation.compare_to_recorded`).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from locsafe_core import paths
+from locsafe_core.experiments.ch6 import evaluation, teacher
+from locsafe_core.repro.artifacts import Artifact
+from locsafe_core.repro.reevaluation import assert_matches_recorded
+
+PAPER = paths.RESULTS_DIR / "paper" / teacher.TEACHER.name
+ARTIFACTS = sorted(p for p in PAPER.glob("*") if (p / "manifest.json").is_file())
+
+
+@pytest.mark.parametrize("path", ARTIFACTS, ids=lambda p: p.name)
+def test_committed_teacher_is_current_and_reevaluates_to_its_recorded_return(path):
+    prov = json.loads((path / "provenance.json").read_text())
+    cfg = teacher.TEACHER.config("paper", seed=prov["seed"])
+    assert path.name == teacher.TEACHER.config_hash(cfg)[:12], \
+        f"{path} is stale: the paper config changed since it was trained"
+    art = Artifact.load(path)
+    recorded = art.metrics["held_out"]
+    live = evaluation.fly(teacher.load_policy(art.state, cfg), cfg.env, recorded["tasks"])
+    assert_matches_recorded(live.returns, recorded["mean_reward"], art.provenance,
+                            recorded_values=recorded["returns"], what=f"ch6.teacher/{path.name}")
+
+
+def test_scope_is_explicit():
+    if not ARTIFACTS:
+        pytest.skip("no committed ch6 paper teacher yet: train it with "
+                    "`python -m locsafe_core.repro train ch6.teacher --budget paper`")
