@@ -126,6 +126,18 @@ def test_every_agent_flies_the_held_out_tasks_and_fills_table_5_1(trained):
         assert sum(r[o] for o in ("success", "false_arrival", "vo_failure", "crash", "timeout")) == pytest.approx(1.0)
 
 
+def test_vo_rate_variant_flies_the_same_policy_with_faster_vo(trained):
+    vo, gt = trained
+    agents = ev.TrainedAgents([vo], [gt])
+    (job,) = agents.vo_rate_jobs(25, 1)
+    assert job.agent == "vo_state_based" and job.config.env.vo_rate == 25.0 and job.state is gt.state
+    assert job.config.env.vo_stride == 2 and gt.config.env.vo_rate == 10.0
+    result = ev.evaluate(job)
+    assert len(result.episodes) == 1 and result.episodes[0].rmse is not None
+    with pytest.raises(ValueError, match="vo_rate"):
+        agents.vo_rate_jobs(0, 1)
+
+
 def test_unknown_agent_is_refused():
     with pytest.raises(ValueError, match="unknown agent 'vo-safe'"):
         ev.evaluate(ev.EvalJob("vo-safe", 0, {"policy": {}}, None, 1))

@@ -308,6 +308,15 @@ class TrainedAgents:
             out += [EvalJob(agent, r.config.seed, r.state, r.config, n_tasks) for r in self.gt_state]
         return out
 
+    def vo_rate_jobs(self, vo_rate: float, n_tasks: int) -> list[EvalJob]:
+        """The VO-State-based agent of each seed with VO run at ``vo_rate`` frames per second
+        instead of its config's (ours: an evaluation-only variant, the policy not retrained)."""
+        if not (isinstance(vo_rate, (int, float)) and not isinstance(vo_rate, bool) and vo_rate > 0):
+            raise ValueError(f"vo_rate must be a positive number of frames per second, got {vo_rate!r}")
+        return [EvalJob("vo_state_based", r.config.seed, r.state,
+                        replace(r.config, env=replace(r.config.env, vo_rate=float(vo_rate))), n_tasks)
+                for r in self.gt_state]
+
 
 def trained_agents(budget: "str | None" = None) -> TrainedAgents:
     """Load (or, at ``smoke``/``ci``, train) both experiments' seeds for ``budget``."""
