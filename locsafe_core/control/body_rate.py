@@ -30,6 +30,11 @@ written once, on components (:meth:`BodyRateController.rate_law`): Python
 floats for one vehicle, ``(N,)`` arrays for ``N``
 (:mod:`~locsafe_core.control.componentwise`), so one vehicle runs at plain-Python
 speed and gets exactly what it would get inside a batch.
+
+:meth:`BodyRateController.fly` runs the controller and the dynamics together
+for ``k`` control periods under one held command (a policy slower than the
+rate loop, as in Chapter 6), keeping the state and the memory in component
+form from the first period to the last.
 """
 
 from __future__ import annotations
@@ -228,9 +233,9 @@ class BodyRateController:
         ix, iy, iz = (clip(integral[0] + ex * dt, -lx, lx), clip(integral[1] + ey * dt, -ly, ly),
                       clip(integral[2] + ez * dt, -lz, lz))
         # backward difference of the measured rate (none on the first call after a reset)
-        dx = where(has_previous, (wx - previous_rate[0]) / dt, 0.0)
-        dy = where(has_previous, (wy - previous_rate[1]) / dt, 0.0)
-        dz = where(has_previous, (wz - previous_rate[2]) / dt, 0.0)
+        dx, dy, dz = (wx - previous_rate[0]) / dt, (wy - previous_rate[1]) / dt, (wz - previous_rate[2]) / dt
+        if has_previous is not True:  # True: every vehicle has one, nothing to select
+            dx, dy, dz = where(has_previous, dx, 0.0), where(has_previous, dy, 0.0), where(has_previous, dz, 0.0)
         # tau_d = J alpha_d, alpha_d = -K_wP e_w - K_wI int(e_w) - K_wD d(w)/dt
         tau_x = -(kpx * ex + kix * ix + kdx * dx) * jx
         tau_y = -(kpy * ey + kiy * iy + kdy * dy) * jy
@@ -241,19 +246,62 @@ class BodyRateController:
                                    tau_z + (wx * jwy - wy * jwx))
         return (tau_x, tau_y, tau_z), (ix, iy, iz)
 
-    def control(self, x: Sequence, thrust, rate_d: Sequence, ops: Arithmetic, n: int) -> tuple[tuple, Mixed]:
-        """One control period on components of the state ``x`` (17), the thrust and the rates:
-        rate law, mixer, conditional integration; returns ``(tau_d, mixed)`` and advances the memory."""
-        memory = self._memory_for(n)
-        integral, previous_rate, has_previous = memory.components(ops)
-        rate = (x[10], x[11], x[12])
+    def period(self, rate: Sequence, thrust, rate_d: Sequence, integral: Sequence, previous_rate: Sequence,
+               has_previous, ops: Arithmetic) -> tuple[tuple, Mixed, tuple]:
+        """One control period on components, the memory passed in rather than kept: rate law,
+        mixer, conditional integration. Returns ``(tau_d, mixed, integral)``, the last being the
+        integral to keep; the rate to keep is ``rate`` itself."""
         tau, candidate = self.rate_law(rate, rate_d, integral, previous_rate, has_previous, ops)
         mixed = self.mixer.allocate(thrust, *tau, ops=ops)
         # conditional integration: an axis whose torque the mixer cut back keeps its integral
         cut_rp, cut_yaw = mixed.roll_pitch_scale < 1.0, mixed.yaw_scale < 1.0
-        memory.store((ops.where(cut_rp, integral[0], candidate[0]), ops.where(cut_rp, integral[1], candidate[1]),
-                      ops.where(cut_yaw, integral[2], candidate[2])), rate, ops)
+        where = ops.where
+        return tau, mixed, (where(cut_rp, integral[0], candidate[0]), where(cut_rp, integral[1], candidate[1]),
+                            where(cut_yaw, integral[2], candidate[2]))
+
+    def control(self, x: Sequence, thrust, rate_d: Sequence, ops: Arithmetic, n: int) -> tuple[tuple, Mixed]:
+        """One control period on components of the state ``x`` (17), the thrust and the rates:
+        rate law, mixer, conditional integration; returns ``(tau_d, mixed)`` and advances the memory."""
+        memory = self._memory_for(n)
+        rate = (x[10], x[11], x[12])
+        tau, mixed, integral = self.period(rate, thrust, rate_d, *memory.components(ops), ops)
+        memory.store(integral, rate, ops)
         return tau, mixed
+
+    def fly(self, sim: quad.Quadrotor, state: np.ndarray, collective_thrust, body_rate_d, steps: int) -> np.ndarray:
+        """The state(s) after ``steps`` control periods of this controller and ``sim``'s dynamics
+        with the command (collective thrust ``f`` and body rates ``w_d``, shaped as for
+        :meth:`command`) held: the numbers, state and memory, of ``steps`` rounds of
+        ``state = sim.step(state, self(state, f, w_d))``, with the state kept in component form
+        in between (:meth:`~locsafe_core.sim.quadrotor.Quadrotor.closed_loop`; the Chapter 6
+        policies act every 10 control periods so). ``sim.dt`` should be this controller's ``dt``.
+
+        The state and the command are checked once, on entry; a state that turns non-finite
+        on the way is a ``ValueError`` at the end, and the memory is then left as it was.
+        """
+        state = np.asarray(state, dtype=float)
+        if state.ndim not in (1, 2) or state.shape[-1] != quad.STATE_DIM:
+            raise ValueError(f"state must have shape ({quad.STATE_DIM},) or (N, {quad.STATE_DIM}), got {state.shape}")
+        ops, n = (SCALAR, 1) if state.ndim == 1 else (ARRAY, state.shape[0])
+        thrust = command_components("collective_thrust", collective_thrust, n, 0, ops)
+        rate_d = command_components("body_rate_d", body_rate_d, n, 3, ops)
+        memory = self._memory_for(n)
+        integral, previous_rate, has_previous = memory.components(ops)
+        if ops is ARRAY and has_previous.all():
+            has_previous = True
+        sqrt, period = ops.sqrt, self.period
+        kept = [integral, previous_rate, has_previous]
+
+        def law(x: list) -> list:
+            rate = (x[10], x[11], x[12])
+            mixed, kept[0] = period(rate, thrust, rate_d, *kept, ops)[1:]
+            kept[1], kept[2] = rate, True
+            s1, s2, s3, s4 = mixed.squared
+            return [sqrt(s1), sqrt(s2), sqrt(s3), sqrt(s4)]
+
+        out = sim.closed_loop(state, law, steps)
+        memory.store(kept[0], kept[1], ops)
+        return out
 
     def torque(self, state: np.ndarray, body_rate_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(tau_d, candidate integral)`` for a ``(N, 17)`` state; does not update the memory."""

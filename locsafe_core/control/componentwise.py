@@ -58,6 +58,11 @@ def _clip_array(value, lo, hi):
     return np.minimum(np.maximum(value, lo), hi)
 
 
+def _every_array(condition) -> bool:
+    # np.all without its Python-level dispatch, a few times cheaper on a small array
+    return bool(np.logical_and.reduce(condition, axis=None))
+
+
 def _on_float(ufunc: np.ufunc) -> Callable[..., float]:
     def call(*args: float) -> float:
         return float(ufunc(*args))
@@ -113,8 +118,8 @@ SCALAR = Arithmetic(_minimum, _maximum, _clip, _choose, bool, math.sqrt, math.fl
                     _float_function(math.cos, np.cos), _float_function(math.atan2, np.arctan2),
                     _float_function(math.asin, np.arcsin, unit=True), _float_function(math.hypot, np.hypot))
 #: ``N`` vehicles: components are ``(N,)`` arrays (floats broadcast).
-ARRAY = Arithmetic(np.minimum, np.maximum, _clip_array, np.where, np.all, np.sqrt, np.floor, np.sin, np.cos, np.arctan2,
-                   np.arcsin, np.hypot)
+ARRAY = Arithmetic(np.minimum, np.maximum, _clip_array, np.where, _every_array, np.sqrt, np.floor, np.sin, np.cos,
+                   np.arctan2, np.arcsin, np.hypot)
 
 
 def columns(array: np.ndarray) -> list[np.ndarray]:

@@ -288,11 +288,9 @@ def rate_command(action: Any, config: TrackingConfig,
 def fly(sim: Quadrotor, controller: BodyRateController, state: np.ndarray, thrust: np.ndarray,
         rates: np.ndarray, substeps: int) -> np.ndarray:
     """The tracker state(s) after the rate loop and the dynamics run ``substeps`` control periods
-    with the command held."""
+    with the command held (:meth:`~locsafe_core.control.body_rate.BodyRateController.fly`)."""
     thrust = float(thrust) if state.ndim == 1 else thrust
-    for _ in range(substeps):
-        state = sim.step(state, controller(state, thrust, rates))
-    return state
+    return controller.fly(sim, state, thrust, rates, substeps)
 
 
 def advance_target(target: np.ndarray, goal: np.ndarray, centres: np.ndarray, radii: np.ndarray,

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from typing import Literal, NamedTuple, Sequence
+from typing import Callable, Literal, NamedTuple, Sequence
 
 import numpy as np
 
@@ -142,6 +142,13 @@ def _check_finite(name: str, value: np.ndarray) -> None:
     if not math.isfinite(total) and not np.all(np.isfinite(value)):
         bad = np.argwhere(~np.isfinite(value))[0]
         raise ValueError(f"{name} must be finite, got {value[tuple(bad)]!r} at index {tuple(int(i) for i in bad)}")
+
+
+def _all_finite(value: np.ndarray) -> bool:
+    """Whether every entry of ``value`` is finite (one sum, and a closer look only if that is not)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = value.sum()
+    return math.isfinite(total) or bool(np.all(np.isfinite(value)))
 
 
 def validate_state(state: np.ndarray, *, tolerance: float = UNIT_NORM_TOLERANCE) -> np.ndarray:
@@ -407,8 +414,48 @@ class Quadrotor:
         for _ in range(int(steps)):
             x = self._integrate(x, u, self._k, self.dt, sqrt)
         out = _assemble(x, batch, single)
-        if not np.all(np.isfinite(out)):
+        if not _all_finite(out):
             raise ValueError(f"the state turned non-finite while holding motor_command for {steps} steps")
+        return out
+
+    def closed_loop(self, state: np.ndarray, law: Callable[[list], Sequence], steps: int) -> np.ndarray:
+        """The state ``steps * dt`` seconds later under Eq 5.1 with the motor command recomputed
+        before every step by a control law on the state's components: the same numbers as ``steps`` calls of
+        ``step(state, command(state))``, without converting the state to and from its component
+        form between them (a controller running at ``1 / dt`` under a slower policy flies so).
+
+        ``law(x)`` takes the 17 components of the state, Python floats for one vehicle
+        (``state`` ``(17,)``) or ``(...)`` arrays for a batch ``(..., 17)``, and returns the four
+        commanded rotor speeds (rad/s) in the same form; it is called once per step, in order, so
+        it may keep memory. Each command is clipped to ``[motor_speed_min, motor_speed_max]`` as in
+        :meth:`step`. The state is checked (shape, finite) once on entry and once on the way out:
+        a law that returns a non-finite command shows as a state that turned non-finite, a
+        ``ValueError``."""
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
+        state = np.asarray(state, dtype=float)
+        _check_shape("state", state, STATE_DIM)
+        (lo, hi), k, dt, integrate = self._limits, self._k, self.dt, self._integrate
+        single = state.ndim == 1
+        if single:
+            x = state.tolist()
+            if not math.isfinite(sum(x)):
+                _check_finite("state", state)
+            for _ in range(int(steps)):
+                u1, u2, u3, u4 = law(x)
+                x = integrate(x, [min(max(u1, lo), hi), min(max(u2, lo), hi), min(max(u3, lo), hi),
+                                  min(max(u4, lo), hi)], k, dt, math.sqrt)
+        else:
+            _check_finite("state", state)
+            x = list(_component_major(state))
+            minimum, maximum = np.minimum, np.maximum
+            for _ in range(int(steps)):
+                u1, u2, u3, u4 = law(x)
+                x = integrate(x, [minimum(maximum(u1, lo), hi), minimum(maximum(u2, lo), hi),
+                                  minimum(maximum(u3, lo), hi), minimum(maximum(u4, lo), hi)], k, dt, np.sqrt)
+        out = _assemble(x, state.shape[:-1], single)
+        if not _all_finite(out):
+            raise ValueError(f"the state turned non-finite under the control law within {steps} steps")
         return out
 
     def rollout(self, state: np.ndarray, commands: np.ndarray) -> np.ndarray:

@@ -422,3 +422,59 @@ def test_hold_equals_repeated_steps(n):
     np.testing.assert_array_equal(sim.hold(state, command, 10), stepped)
     with pytest.raises(ValueError, match="steps must be"):
         sim.hold(state, command, 0)
+
+
+def proportional_law(single: bool):
+    """A rotor-speed law with memory, on components: speeds pushed towards hover against the body
+    rates and the climb rate, past the motor limits now and then; it counts its calls."""
+    calls = []
+    hover, sqrt = P.hover_motor_speed, (np.sqrt if not single else float)
+
+    def law(x):
+        calls.append(1)
+        push = 900.0 * x[9] + 0.5 * len(calls)
+        return [hover - push + 2000.0 * x[10], hover - push - 2000.0 * x[11], hover - push - 2000.0 * x[10],
+                hover - push + 2000.0 * x[11] + 0.0 * sqrt(4.0)]
+
+    return law, calls
+
+
+@pytest.mark.parametrize("integrator", ["semi_implicit_euler", "rk4"])
+@pytest.mark.parametrize("n", [None, 6])
+def test_closed_loop_equals_steps_of_the_law(n, integrator):
+    """A law on components flown for k steps gives exactly the numbers of k rounds of step(law(state))."""
+    rng = np.random.default_rng(4)
+    sim = Quadrotor(integrator=integrator)
+    state = random_states(rng, 6 if n else 1, rate=0.5, speed=1.0)
+    state = state if n else state[0]
+    law, calls = proportional_law(n is None)
+    reference, _ = proportional_law(n is None)
+    expected, clipped = state, False
+    for _ in range(12):
+        x = expected.tolist() if n is None else list(expected.T)
+        command = np.array(reference(x)).T
+        clipped |= bool(np.any((command > P.motor_speed_max) | (command < P.motor_speed_min)))
+        expected = sim.step(expected, command)
+    out = sim.closed_loop(state, law, 12)
+    np.testing.assert_array_equal(out, expected)
+    assert len(calls) == 12 and out.shape == state.shape and clipped
+
+
+def test_closed_loop_errors():
+    sim = Quadrotor()
+    state = hover_state(n=3)
+    law, _ = proportional_law(False)
+    with pytest.raises(ValueError, match="steps must be"):
+        sim.closed_loop(state, law, 0)
+    with pytest.raises(ValueError, match="state must have shape"):
+        sim.closed_loop(state[:, :4], law, 1)
+    bad = state.copy()
+    bad[0, 2] = np.inf
+    with pytest.raises(ValueError, match="state must be finite"):
+        sim.closed_loop(bad, law, 1)
+    with pytest.raises(ValueError, match="state must be finite"):
+        sim.closed_loop(bad[0], law, 1)
+    with pytest.raises(ValueError, match="turned non-finite"):
+        sim.closed_loop(state, lambda x: [np.nan, 0.0, 0.0, 0.0], 2)
+    with pytest.raises(ValueError, match="turned non-finite"):
+        sim.closed_loop(state[0], lambda x: [np.nan, 0.0, 0.0, 0.0], 2)
