@@ -31,14 +31,14 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import torch
 
 from .. import paths
 from . import atomic, provenance
 from .artifacts import Artifact, ArtifactError, StaleArtifactError
-from .budgets import Budget, current_budget, parse_budget
+from .budgets import Budget, BudgetTable, current_budget, parse_budget
 
 #: Every Experiment constructed, by name (the CLI's ``train`` finds them here).
 EXPERIMENTS: dict[str, "Experiment"] = {}
@@ -310,6 +310,36 @@ def train_or_load_many(
             result.loaded = False
         results.append(result)
     return results
+
+
+#: Training seeds per budget: one at ``smoke`` and ``ci``, three at ``paper`` (for a spread over seeds).
+SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
+
+
+def train_seeds(experiments: "Sequence[Experiment]", budget: "Budget | str | None" = None, *,
+                seeds: "BudgetTable[tuple[int, ...]] | None" = None,
+                desc: str | None = "training") -> dict[str, list[TrainedResult]]:
+    """Every experiment of ``experiments`` trained or loaded for each seed of ``seeds``
+    (:data:`SEEDS` by default) at ``budget``, keyed by experiment name.
+
+    At ``paper``, an experiment's seeds with a committed artifact are loaded; with none, it
+    falls back (through :func:`train_or_load`) to the ``ci`` budget and its ``ci`` seeds, so a
+    book build without committed agents stays short, every result says which budget it really
+    ran at, and one experiment's seeds never mix budgets. Every training needed runs side by
+    side (:func:`train_or_load_many`), with the numbers of one training after another."""
+    seeds = SEEDS if seeds is None else seeds
+    requested = parse_budget(budget) if budget is not None else current_budget()
+    requests: list[Request] = []
+    for experiment in experiments:
+        mine = seeds[requested]
+        if requested is Budget.PAPER:
+            mine = [s for s in mine if experiment.is_stored(requested, seed=s)] or seeds[Budget.CI]
+        requests += [(experiment, {"seed": s}) for s in mine]
+    results = train_or_load_many(requests, requested, desc=desc)
+    out: dict[str, list[TrainedResult]] = {e.name: [] for e in experiments}
+    for (experiment, _), result in zip(requests, results):
+        out[experiment.name].append(result)
+    return out
 
 
 def _trains(experiment: Experiment, requested: Budget, overrides: dict[str, Any], train_paper: bool,

@@ -26,6 +26,11 @@ def test_smoke_teacher_trains_and_its_policy_acts():
     assert np.all((again.lengths >= 1) & (again.lengths <= res.config.env.max_steps))
 
 
+def test_trained_teachers_are_one_run_per_seed():
+    runs = teacher.trained_teachers("smoke")
+    assert [(r.config.seed, r.budget.value) for r in runs] == [(0, "smoke")]
+
+
 def test_evaluation_rejects_a_bad_task_count():
     with pytest.raises(ValueError, match="n_tasks"):
         evaluation.fly(None, TrackingEnv().config, 0)

@@ -13,8 +13,8 @@ import torch
 from locsafe_core.repro import parallel
 from locsafe_core.repro.artifacts import Artifact
 from locsafe_core.repro.budgets import Budget, BudgetTable
-from locsafe_core.repro.experiment import (ConfigFieldError, Experiment, train_or_load,
-                                           train_or_load_many)
+from locsafe_core.repro.experiment import (ConfigFieldError, Experiment, train_or_load, train_or_load_many,
+                                           train_seeds)
 from locsafe_core.repro.parallel import JobError, map_jobs
 
 
@@ -183,3 +183,16 @@ def test_many_equals_sequential_for_a_smoke_experiment(monkeypatch, tmp_path):
                {k: v for k, v in stored.items() if k not in timing}
         _assert_equal(par.state, seq.state)
         assert par.provenance["config_hash"] == seq.provenance["config_hash"]
+
+
+# --- train_seeds -------------------------------------------------------------
+
+def test_train_seeds_uses_the_committed_paper_seeds_or_else_the_ci_ones(monkeypatch):
+    seeds = BudgetTable(smoke=(0,), ci=(4,), paper=(1, 2, 3))
+    with pytest.warns(UserWarning, match="using the ci budget"):
+        none_stored = train_seeds([TOY], "paper", seeds=seeds, desc=None)[TOY.name]
+    assert [(r.config.seed, r.budget) for r in none_stored] == [(4, Budget.CI)]
+    train_or_load(TOY, "paper", train_paper=True, seed=2)
+    stored = train_seeds([TOY], "paper", seeds=seeds, desc=None)[TOY.name]
+    assert [(r.config.seed, r.budget) for r in stored] == [(2, Budget.PAPER)]
+    assert [r.config.seed for r in train_seeds([TOY], "smoke", desc=None)[TOY.name]] == [0]

@@ -26,7 +26,8 @@ import numpy as np
 
 from ...envs.search_waypoint import SearchWaypointConfig
 from ...repro.budgets import BudgetTable
-from ...repro.experiment import Experiment
+from ...repro.experiment import SEEDS, Experiment
+from ...repro.experiment import train_seeds as train_many  # each experiment of a list, each seed
 from .tasks import WORLDS_VERSION
 from .training import TrainConfig, train
 
@@ -110,42 +111,13 @@ AGENT_C_STEADY = Experiment(
     train, version=WORLDS_VERSION,
     description="agent C following its route, its bearing input held on one side across the +-pi seam",
 )
-#: Seeds per budget (at least 3 at paper, for a spread over seeds).
-SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
 
 
 def train_seeds(experiment: Experiment, budget) -> list:
-    """``experiment`` trained or loaded for each seed of :data:`SEEDS` at ``budget``.
-
-    At ``paper``, the seeds with a committed artifact are loaded; with none,
-    it falls back (through ``train_or_load``) to the ``ci`` budget and its
-    ``ci`` seeds, so a book build without committed agents stays short and
-    every result says which budget it really ran at. Seeds that must train
-    run side by side (:func:`train_many`).
-    """
+    """``experiment`` trained or loaded for each seed of :data:`SEEDS` at ``budget``
+    (:func:`~locsafe_core.repro.experiment.train_seeds`: at ``paper`` the committed seeds,
+    with none the ``ci`` ones)."""
     return train_many([experiment], budget)[experiment.name]
-
-
-def train_many(experiments, budget) -> dict[str, list]:
-    """:func:`train_seeds` for each of ``experiments``, keyed by experiment name;
-    every training any of them needs runs side by side in worker processes
-    (:func:`~locsafe_core.repro.experiment.train_or_load_many`), with the
-    numbers of one training after another."""
-    from ...repro.budgets import Budget, parse_budget
-    from ...repro.experiment import train_or_load_many
-
-    budget = parse_budget(budget)
-    requests = []
-    for experiment in experiments:
-        seeds = SEEDS[budget]
-        if budget is Budget.PAPER:
-            seeds = [s for s in seeds if experiment.is_stored(budget, seed=s)] or SEEDS[Budget.CI]
-        requests += [(experiment, {"seed": s}) for s in seeds]
-    results = train_or_load_many(requests, budget, desc="training")
-    out: dict[str, list] = {e.name: [] for e in experiments}
-    for (experiment, _), result in zip(requests, results):
-        out[experiment.name].append(result)
-    return out
 
 
 def train_agents(budget) -> dict[str, list]:

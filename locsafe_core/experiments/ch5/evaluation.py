@@ -276,10 +276,6 @@ def table_5_1(results: Sequence[AgentResult]) -> tuple[list[dict[str, Any]], dic
     return rows, numbers
 
 
-#: Training seeds per budget (Table 5.1 is over three at ``paper``).
-SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
-
-
 @dataclass
 class TrainedAgents:
     """The trained runs of both experiments that the page uses, and the budget they ran at.
@@ -319,23 +315,13 @@ class TrainedAgents:
 
 
 def trained_agents(budget: "str | None" = None) -> TrainedAgents:
-    """Load (or, at ``smoke``/``ci``, train) both experiments' seeds for ``budget``."""
-    from ...repro.budgets import current_budget, parse_budget
-    from ...repro.experiment import train_or_load, train_or_load_many
+    """Both experiments' seeds for ``budget``, loaded or (at ``smoke``/``ci``) trained
+    (:func:`~locsafe_core.repro.experiment.train_seeds`)."""
+    from ...repro.experiment import train_seeds
     from . import gt_state, vo_safe
 
-    requested = parse_budget(budget) if budget is not None else current_budget()
-    picked = {}
-    for name, experiment in (("vo_safe", vo_safe.VO_SAFE), ("gt_state", gt_state.GT_STATE)):
-        seeds = SEEDS[requested]
-        stored = [s for s in seeds if experiment.is_stored(requested, seed=s)]
-        if requested.value == "paper" and stored:
-            picked[name] = [train_or_load(experiment, requested, seed=s) for s in stored]
-        else:
-            fallback = requested if requested.value != "paper" else parse_budget("ci")
-            picked[name] = train_or_load_many([(experiment, {"seed": s}) for s in SEEDS[fallback]], fallback,
-                                              desc=f"training {name}")
-    return TrainedAgents(picked["vo_safe"], picked["gt_state"])
+    runs = train_seeds([vo_safe.VO_SAFE, gt_state.GT_STATE], budget, desc="training Chapter 5 agents")
+    return TrainedAgents(runs[vo_safe.VO_SAFE.name], runs[gt_state.GT_STATE.name])
 
 
 def summary(result: AgentResult) -> dict[str, Any]:

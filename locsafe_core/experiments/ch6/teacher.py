@@ -26,7 +26,7 @@ import numpy as np
 from ...envs.tracking import TrackingConfig, TrackingEnv, TrackingVecEnv
 from ...repro.artifacts import Artifact
 from ...repro.budgets import BudgetTable
-from ...repro.experiment import Experiment, TrainContext
+from ...repro.experiment import Experiment, TrainContext, train_seeds
 from ...runtime import configure_torch, seed_everything
 from . import evaluation
 from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, policy_weights, rebuild_policy, run_ppo
@@ -134,3 +134,10 @@ def pick_stages(curve: dict[str, Sequence[float]], max_steps: int, *, alive_shar
     second = int(long[np.argmin(reward[long])]) if long.size else int(np.argmin(reward))
     rows = [("learning to stay alive", first), ("alive, not yet tracking", second), ("tracking", steps.size - 1)]
     return [Stage(name, int(steps[i]), float(length[i]), float(reward[i])) for name, i in rows]
+
+
+def trained_teachers(budget: "str | None" = None) -> list:
+    """The teacher's runs for ``budget``, one per seed, loaded or (at ``smoke``/``ci``) trained
+    (:func:`~locsafe_core.repro.experiment.train_seeds`: at ``paper`` the committed seeds,
+    with none the ``ci`` run)."""
+    return train_seeds([TEACHER], budget, desc="training the teacher")[TEACHER.name]
