@@ -15,6 +15,14 @@ student's (a 64 x 48 depth image per env). A row with ``control_dt = 0.01`` s
 N = 256 how the per-step cost falls with the batch. Actions are
 small random commands round hover; finished episodes are reset inside the
 timing, as in training.
+
+Two more rows time the flight alone (N = 64, the same actions through
+:func:`~locsafe_core.envs.tracking.rate_command`): the env's
+:meth:`~locsafe_core.control.body_rate.BodyRateController.fly`, which keeps
+the state in component form over the 10 substeps, against the plain loop of
+10 ``Quadrotor.step(state, controller(state, thrust, rates))``, which converts
+and checks it at every substep; ``ratio_vs_unfused_flight`` compares the two
+(the same numbers, bit for bit).
 """
 
 from __future__ import annotations
@@ -23,7 +31,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..envs.tracking import TrackingEnv, TrackingVecEnv
+from ..control.body_rate import BodyRateController
+from ..envs.tracking import TrackingConfig, TrackingEnv, TrackingVecEnv, rate_command
+from ..sim.quadrotor import FLIGHTMARE_QUADROTOR, Quadrotor
 from . import against, median_seconds, report
 
 N = 64
@@ -57,6 +67,29 @@ def _batched(steps: int, actions: np.ndarray, n: int = N, **config: Any) -> Call
     return block
 
 
+def _flight(steps: int, actions: np.ndarray, fused: bool) -> Callable[[], None]:
+    config = TrackingConfig()
+    sim = Quadrotor(FLIGHTMARE_QUADROTOR, dt=config.control_dt)
+    controller = BodyRateController(FLIGHTMARE_QUADROTOR, dt=config.control_dt)
+    venv = TrackingVecEnv(N)
+    venv.seed(0)
+    venv.reset()
+    start, commands = venv.state.copy(), [rate_command(a, config) for a in actions]
+
+    def block() -> None:
+        state = start
+        controller.reset(N)
+        for t in range(steps):
+            thrust, rates = commands[t % len(commands)]
+            if fused:
+                state = controller.fly(sim, state, thrust, rates, config.substeps)
+            else:
+                for _ in range(config.substeps):
+                    state = sim.step(state, controller(state, thrust, rates))
+
+    return block
+
+
 def rows(repeats: int = 5, steps: int = 50) -> list[dict[str, Any]]:
     actions = np.random.default_rng(0).uniform(-0.1, 0.1, (32, N, 4)).astype(np.float32)
     reference = median_seconds(_singles(max(2, steps // 10), actions), repeats=max(1, repeats // 2),
@@ -72,7 +105,12 @@ def rows(repeats: int = 5, steps: int = 50) -> list[dict[str, Any]]:
     out = against(reference, cases)
     for row, (_, seconds) in zip(out, cases):
         row["env_steps_per_s"] = 1.0 / seconds
-    return out
+    unfused, fused = (median_seconds(_flight(steps, actions, f), repeats=repeats, warmup=1) / (steps * N)
+                      for f in (False, True))
+    return out + against(unfused, [(f"flight alone, N = {N}: 10 x Quadrotor.step(controller(...)) (per env step)",
+                                    unfused),
+                                   (f"flight alone, N = {N}: BodyRateController.fly (per env step)", fused)],
+                         column="ratio_vs_unfused_flight")
 
 
 def main(repeats: int = 5) -> list[dict[str, Any]]:

@@ -254,10 +254,14 @@ class BodyRateController:
         tau, candidate = self.rate_law(rate, rate_d, integral, previous_rate, has_previous, ops)
         mixed = self.mixer.allocate(thrust, *tau, ops=ops)
         # conditional integration: an axis whose torque the mixer cut back keeps its integral
+        # (a scale that is the float 1.0 cut nothing back for any vehicle: nothing to select)
         cut_rp, cut_yaw = mixed.roll_pitch_scale < 1.0, mixed.yaw_scale < 1.0
-        where = ops.where
-        return tau, mixed, (where(cut_rp, integral[0], candidate[0]), where(cut_rp, integral[1], candidate[1]),
-                            where(cut_yaw, integral[2], candidate[2]))
+        where, (ix, iy, iz) = ops.where, candidate
+        if cut_rp is not False:
+            ix, iy = where(cut_rp, integral[0], ix), where(cut_rp, integral[1], iy)
+        if cut_yaw is not False:
+            iz = where(cut_yaw, integral[2], iz)
+        return tau, mixed, (ix, iy, iz)
 
     def control(self, x: Sequence, thrust, rate_d: Sequence, ops: Arithmetic, n: int) -> tuple[tuple, Mixed]:
         """One control period on components of the state ``x`` (17), the thrust and the rates:

@@ -88,16 +88,24 @@ def _largest_scale(ops: Arithmetic, base: Sequence, delta: Sequence, lo: float, 
     """
     # the whole of delta fits on every rotor: then s is exactly 1 and nothing is divided
     (b1, b2, b3, b4), (d1, d2, d3, d4) = base, delta
-    if ops.every((hi - b1 >= d1) & (lo - b1 <= d1) & (hi - b2 >= d2) & (lo - b2 <= d2)
-                 & (hi - b3 >= d3) & (lo - b3 <= d3) & (hi - b4 >= d4) & (lo - b4 <= d4)):
+    up1, up2, up3, up4 = hi - b1, hi - b2, hi - b3, hi - b4
+    down1, down2, down3, down4 = lo - b1, lo - b2, lo - b3, lo - b4
+    if ops.every((up1 >= d1) & (down1 <= d1) & (up2 >= d2) & (down2 <= d2)
+                 & (up3 >= d3) & (down3 <= d3) & (up4 >= d4) & (down4 <= d4)):
         return 1.0
     where, ratios = ops.where, []
-    for b, d in zip(base, delta):
-        room = where(d > 0, hi - b, lo - b)  # signed distance to the limit being approached
+    for up, down, d in zip((up1, up2, up3, up4), (down1, down2, down3, down4), delta):
+        room = where(d > 0, up, down)  # signed distance to the limit being approached
         # room / d where the rotor moves (d + (d == 0) is d there, 1 elsewhere), no limit where not
         ratios.append(where(d != 0, room / (d + (d == 0)), math.inf))
     r1, r2, r3, r4 = ratios
     return ops.clip(ops.minimum(ops.minimum(r1, r2), ops.minimum(r3, r4)), 0.0, 1.0)
+
+
+def _whole(scale) -> bool:
+    """Whether ``scale`` is the float 1.0 (for every vehicle): then ``scale * d`` is ``d``,
+    bit for bit, and the product can be skipped."""
+    return type(scale) is float and scale == 1.0
 
 
 class Mixer:
@@ -139,13 +147,16 @@ class Mixer:
         r1, r2, r3, r4 = (tau_x * x1 + tau_y * y1, tau_x * x2 + tau_y * y2,
                           tau_x * x3 + tau_y * y3, tau_x * x4 + tau_y * y4)
         s_rp = _largest_scale(ops, (b1, b2, b3, b4), (r1, r2, r3, r4), lo, hi)
-        b1, b2, b3, b4 = b1 + s_rp * r1, b2 + s_rp * r2, b3 + s_rp * r3, b4 + s_rp * r4
+        if not _whole(s_rp):
+            r1, r2, r3, r4 = s_rp * r1, s_rp * r2, s_rp * r3, s_rp * r4
+        b1, b2, b3, b4 = b1 + r1, b2 + r2, b3 + r3, b4 + r4
         # 3. yaw torque on top of both, scaled down to fit
         w1, w2, w3, w4 = tau_z * z1, tau_z * z2, tau_z * z3, tau_z * z4
         s_yaw = _largest_scale(ops, (b1, b2, b3, b4), (w1, w2, w3, w4), lo, hi)
+        if not _whole(s_yaw):
+            w1, w2, w3, w4 = s_yaw * w1, s_yaw * w2, s_yaw * w3, s_yaw * w4
         # 4. a last clip, which only removes round-off
-        squared = [clip(b1 + s_yaw * w1, lo, hi), clip(b2 + s_yaw * w2, lo, hi),
-                   clip(b3 + s_yaw * w3, lo, hi), clip(b4 + s_yaw * w4, lo, hi)]
+        squared = [clip(b1 + w1, lo, hi), clip(b2 + w2, lo, hi), clip(b3 + w3, lo, hi), clip(b4 + w4, lo, hi)]
         saturated = thrust_clipped | (s_rp < 1.0) | (s_yaw < 1.0)
         return Mixed(squared, saturated, s_rp, s_yaw, self._rows)
 
