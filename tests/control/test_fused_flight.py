@@ -135,3 +135,22 @@ def test_bad_inputs_are_clear_errors_and_leave_the_memory_alone():
         assert np.array_equal(kept, now)
     with pytest.raises(ValueError, match="state must be finite"):
         BodyRateController(PARAMS).fly(sim, np.full(17, np.nan), PARAMS.weight, np.zeros(3), 2)
+
+
+@pytest.mark.parametrize("n", [None, 64])
+def test_the_tracking_env_flight_is_the_loop_of_steps(n):
+    """envs.tracking.fly, one 50 Hz policy step of the Chapter 6 env, against the per-substep loop."""
+    from locsafe_core.envs.tracking import TrackingConfig, fly, rate_command
+
+    rng = np.random.default_rng(11)
+    config = TrackingConfig()
+    sim = quad.Quadrotor(PARAMS, dt=config.control_dt)
+    fused, reference = (BodyRateController(PARAMS, dt=config.control_dt) for _ in range(2))
+    state = expected = start(n, rng)
+    for _ in range(5):
+        thrust, rates = rate_command(rng.uniform(-1.0, 1.0, (4,) if n is None else (n, 4)), config)
+        state = fly(sim, fused, state, thrust, rates, config.substeps)
+        expected, _ = unfused(sim, reference, expected, float(thrust) if n is None else thrust, rates,
+                              config.substeps)
+        assert np.array_equal(state, expected)
+        assert_same_memory(fused, reference)

@@ -478,3 +478,14 @@ def test_closed_loop_errors():
         sim.closed_loop(state, lambda x: [np.nan, 0.0, 0.0, 0.0], 2)
     with pytest.raises(ValueError, match="turned non-finite"):
         sim.closed_loop(state[0], lambda x: [np.nan, 0.0, 0.0, 0.0], 2)
+
+
+def test_closed_loop_keeps_any_batch_shape():
+    rng = np.random.default_rng(5)
+    sim = Quadrotor()
+    flat = random_states(rng, 6, rate=0.5, speed=1.0)
+    law, _ = proportional_law(False)
+    again, _ = proportional_law(False)
+    out = sim.closed_loop(flat.reshape(2, 3, 17), law, 4)
+    assert out.shape == (2, 3, 17)
+    np.testing.assert_array_equal(out.reshape(6, 17), sim.closed_loop(flat, again, 4))
