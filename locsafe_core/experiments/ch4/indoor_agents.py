@@ -50,9 +50,10 @@ units (the thesis does not give the cell's size; 64 with a stored state was
 Chapter 4a's best recurrent run), 16 windows of 8 trained steps after 4 of
 burn-in (128 trained steps per update, Chapter 4a's batch), dense layers of
 512 and 512 (Fig 4.8's widths), and a replay of 200,000 rows (a fifth of
-Table 4.1's million: a paper run drives about 0.5-1 million steps, an older
-stored state is staler, and the checkpoint of an unfinished paper run, which
-is committed, stays near 100 MB). Paper trains the thesis's about 3300
+Table 4.1's million: a paper run drives about a million steps, since a
+drawn pair lies 14 m apart on average, 290 steps of 5 cm in a straight line;
+an older stored state is staler, and the checkpoint of an unfinished paper
+run, which is committed, stays near 100 MB). Paper trains the thesis's about 3300
 episodes (Fig 4.16).
 
 **Records.** Training keeps, per episode, the return, the length, the
