@@ -10,7 +10,7 @@ from locsafe_core.envs.indoor_nav import OUTCOMES, IndoorNavEnv
 from locsafe_core.experiments.ch4 import indoor_agents as ia
 from locsafe_core.experiments.ch4 import indoor_evaluation as ie
 from locsafe_core.repro.budgets import Budget, UnknownBudgetError
-from locsafe_core.repro.experiment import EXPERIMENTS, TrainContext, train_or_load
+from locsafe_core.repro.experiment import EXPERIMENTS, SEEDS, TrainContext, train_or_load
 from locsafe_core.rl.recurrent_dqn import RecurrentGreedy, RecurrentQNetwork
 
 
@@ -165,7 +165,7 @@ def test_a_stopped_recurrent_run_resumes_to_the_same_curve():
 def test_held_out_tasks_are_fixed_and_the_same_for_every_agent():
     a, b = ie.held_out_tasks(3), ie.held_out_tasks(5)
     assert all(np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1]) for x, y in zip(a, b))
-    assert ie.task_seeds(3).min() >= ie.TEST_SEED_BASE > max(ia.SEEDS["paper"])
+    assert ie.task_seeds(3).min() >= ie.TEST_SEED_BASE > max(SEEDS["paper"])
 
 
 def test_evaluation_is_deterministic():
@@ -218,3 +218,8 @@ def test_rates_table_has_a_row_per_agent_and_setting(smoke_runs):
     rows = ie.rates_table({a: r.metrics["held_out"] for a, r in smoke_runs.items()})
     assert [(r["agent"], r["pose"], r["protocol"]) for r in rows] == \
         [(a, *s) for a in ia.AGENTS for s in ie.SETTINGS[a]]
+
+
+def test_train_agents_gives_each_agent_its_seeds():
+    runs = ia.train_agents("smoke", ("M",))
+    assert list(runs) == ["M"] and [r.config.seed for r in runs["M"]] == list(SEEDS["smoke"])

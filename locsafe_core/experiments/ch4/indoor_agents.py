@@ -421,10 +421,6 @@ AGENT_M = Experiment("ch4.indoor.agent_m", _budgets("M"), train, version=INDOOR_
                      description="agent M: P without the LSTM (dense layers only), r_lost on")
 #: The experiment of each agent.
 EXPERIMENTS: dict[str, Experiment] = {"P": AGENT_P, "B": AGENT_B, "M": AGENT_M}
-#: Seeds per budget (three at paper, for a spread over seeds).
-SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
-
-
 def experiment(agent: str) -> Experiment:
     """The registered experiment of agent ``"P"``, ``"B"`` or ``"M"``."""
     if agent not in EXPERIMENTS:
@@ -433,9 +429,10 @@ def experiment(agent: str) -> Experiment:
 
 
 def train_agents(budget, agents: tuple[str, ...] = AGENTS) -> dict[str, list]:
-    """``agents`` trained or loaded for every seed of ``budget`` (side by side,
-    :func:`.agents.train_many`: at paper the committed seeds, else the ci ones)."""
-    from .agents import train_many
+    """``agents`` trained or loaded for every seed of ``budget``
+    (:func:`~locsafe_core.repro.experiment.train_seeds`: at paper the committed
+    seeds, else the ci ones), keyed by agent."""
+    from ...repro.experiment import train_seeds
 
-    runs = train_many([experiment(a) for a in agents], budget)
+    runs = train_seeds([experiment(a) for a in agents], budget)
     return {a: runs[experiment(a).name] for a in agents}
