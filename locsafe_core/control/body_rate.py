@@ -222,7 +222,8 @@ class BodyRateController:
 
         ``rate``, ``rate_d`` (rad/s), ``integral`` (rad) and ``previous_rate`` are
         ``(x, y, z)`` components, floats for one vehicle (``ops`` :data:`SCALAR`) or
-        ``(N,)`` arrays (:data:`ARRAY`). Nothing is stored.
+        ``(N,)`` arrays (:data:`ARRAY`); ``has_previous`` is a bool or ``(N,)`` bools, and the
+        Python ``True`` says every vehicle has a previous rate. Nothing is stored.
         """
         g, dt, clip, where = self.gains, self.dt, ops.clip, ops.where
         (kpx, kpy, kpz), (kix, kiy, kiz), (kdx, kdy, kdz) = g.proportional, g.integral, g.derivative
