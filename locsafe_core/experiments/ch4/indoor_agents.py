@@ -64,8 +64,12 @@ scored on the held-out tasks of :mod:`.indoor_evaluation` in every setting of
 :data:`.indoor_evaluation.SETTINGS` (B also on the true pose, the
 reference) and the summary is stored as ``metrics["held_out"]``, so a
 committed agent can be re-evaluated against it. Checkpoints (learner,
-replay, schedule, curve, the env's random state) every ``checkpoint_every``
-episodes and every :data:`CHECKPOINT_MINUTES`; a stopped run resumes there.
+replay, schedule, curve) every ``checkpoint_every`` episodes and every
+:data:`CHECKPOINT_MINUTES`; a stopped run resumes there. P and B also keep
+the env's random state, so a resumed run ends as an uninterrupted one; M
+resumes as Chapter 4a's SB3 agents do (SB3 does not store its random
+streams, and the transition of the episode's last step is not yet in the
+replay when the callback saves it).
 """
 
 from __future__ import annotations
