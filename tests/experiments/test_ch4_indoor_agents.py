@@ -138,9 +138,8 @@ class _Bar:
 
 
 class _Ctx(TrainContext):
-    def __init__(self, stop_after=None):
-        cfg = ia.AGENT_P.config("smoke")
-        super().__init__(ia.AGENT_P, Budget.SMOKE, ia.AGENT_P.config_hash(cfg))
+    def __init__(self, stop_after=None, experiment=ia.AGENT_P):
+        super().__init__(experiment, Budget.SMOKE, experiment.config_hash(experiment.config("smoke")))
         self.stop_after = stop_after
 
     def progress(self, total=None, desc=None, **kwargs):
@@ -160,6 +159,21 @@ def test_a_stopped_recurrent_run_resumes_to_the_same_curve():
     assert resumed.provenance["resumed_from_checkpoint"]
     assert resumed.metrics["curve"] == whole.metrics["curve"]
     assert resumed.metrics["held_out"] == whole.metrics["held_out"]
+
+
+def test_a_stopped_memoryless_run_resumes_from_its_checkpoint():
+    import json
+
+    cfg = ia.AGENT_M.config("smoke")
+    with pytest.raises(_Stop):
+        ia.train(cfg, _Ctx(stop_after=2, experiment=ia.AGENT_M))
+    ctx = _Ctx(experiment=ia.AGENT_M)
+    saved = json.loads((ctx.checkpoint_dir / "progress.json").read_text())["curve"]
+    assert (ctx.checkpoint_dir / "model.zip").is_file() and len(saved["outcome"]) == 2
+    resumed = ia.train(cfg, ctx)
+    curve = resumed.metrics["curve"]
+    assert resumed.provenance["resumed_from_checkpoint"] and resumed.metrics["episodes"] == 3
+    assert {k: v[:2] for k, v in curve.items()} == saved and len(curve["outcome"]) == 3
 
 
 def test_held_out_tasks_are_fixed_and_the_same_for_every_agent():
