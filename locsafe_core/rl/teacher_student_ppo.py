@@ -37,7 +37,8 @@ policy"), though with probability ``1 - epsilon`` it was drawn from the student:
 such a sample is then weighted by a ratio that is not its own (at ``epsilon = 0``
 the weights are still ``pi_theta_k / pi_xi``, not 1). The weights are not
 clipped or normalised in the thesis; ``max_weight`` (ours, default ``None``)
-caps them. Also, ``V_xi`` is the value of the *teacher's* policy, not of the
+caps them (a student action far in the teacher's tail has a weight that can
+overflow float32, which a long run should guard against with a cap). Also, ``V_xi`` is the value of the *teacher's* policy, not of the
 mixture that collected the data nor of the student.
 
 **Ours: the mixture behaviour policy** (``behaviour="mixture"``). Because the
@@ -57,16 +58,16 @@ ours: :class:`LinearEpsilon` from 0.5 down to 0 over the first half of training
 alone and the learning curve's end is the student's own.
 
 **How the rollout sees both observations.** The student and the teacher observe
-the same state differently. :class:`TeacherStudentVecEnv` is a
-:class:`~locsafe_core.envs.tracking.TrackingVecEnv` (student observation) that
-also gives the teacher's vector of the current states,
-:meth:`~TeacherStudentVecEnv.teacher_observations`, computed from its arrays
-``state, target, centres, radii`` with
-:func:`~locsafe_core.envs.tracking.teacher_observation`, and puts the teacher's
-vector of a finished episode's last state into
-``info["terminal_teacher_observation"]`` (taken when the episode is restarted,
-before its arrays are overwritten). The learner works with any SB3 ``VecEnv``
-that offers these two (through SB3's wrappers, which forward attributes).
+the same state differently. The learner's env is the student's (its
+observation space is the student policy's) and must also offer
+``teacher_observations()``, the teacher's observations ``(n_envs, ...)`` of the
+current states, and put the teacher's observation of a finished episode's last
+state into ``info["terminal_teacher_observation"]`` (for the time-limit
+bootstrap through ``V_xi``). For the tracking task that is
+:class:`~locsafe_core.envs.teacher_student.TeacherStudentVecEnv`; SB3's
+``VecEnv`` wrappers forward the method. The teacher's observation is read
+before each step from the env's current states, so nothing has to be cached
+between rollouts.
 
 **How it subclasses SB3's PPO.** SB3 has no hook for a behaviour policy, so
 :class:`TeacherStudentPPO` overrides
@@ -75,7 +76,8 @@ that offers these two (through SB3's wrappers, which forward attributes).
   or its ``Dict`` twin), then freezes the teacher (or rebuilds it on load);
 - ``collect_rollouts``: SB3's loop with the selector, the teacher's forward
   pass and the extra stored columns; the student's sample is drawn first, as in
-  SB3, and the teacher's only for the selected environments, so at
+  SB3, and the teacher's only for the selected environments; the selector
+  draws from its own numpy generator (``selector_seed``), so at
   ``epsilon = 0`` the random streams are SB3's; time-limit truncations
   bootstrap with the value function that gives the advantages;
 - ``train``: SB3's PPO update with the importance weights in the policy loss
@@ -91,7 +93,7 @@ student, one rollout and update equal SB3's PPO's exactly.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Callable, Literal, NamedTuple
 
 import gymnasium as gym
@@ -105,7 +107,6 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
-from ..envs.tracking import TrackingConfig, TrackingVecEnv, observation_space, teacher_observation
 from ..runtime import configure_torch
 
 configure_torch()
@@ -276,40 +277,6 @@ class TeacherStudentDictRolloutBuffer(_TeacherColumns, DictRolloutBuffer):
     """:class:`TeacherStudentRolloutBuffer` for a ``Dict`` (the student's) observation."""
 
 
-# --------------------------------------------------------------------------- the environment
-
-class TeacherStudentVecEnv(TrackingVecEnv):
-    """:class:`~locsafe_core.envs.tracking.TrackingVecEnv` whose rollouts also give the
-    teacher's observation of the same states (module docstring): the observation is the
-    config's, ``"student"`` when no config is given (Algorithm 3; ``"teacher"`` makes both the
-    same, for checks),
-    :meth:`teacher_observations` the teacher's vectors of the current states, and a finished
-    episode's ``info["terminal_teacher_observation"]`` the teacher's vector of its last state."""
-
-    def __init__(self, n_envs: int, config: TrackingConfig | None = None, **overrides: Any):
-        if config is None:
-            overrides.setdefault("observation", "student")
-        super().__init__(n_envs, config, **overrides)
-        self.teacher_observation_space = observation_space(replace(self.config, observation="teacher"))
-        self._final_teacher = np.zeros((self.num_envs, *self.teacher_observation_space.shape), dtype=np.float32)
-
-    def teacher_observations(self) -> np.ndarray:
-        """The teacher's observations ``(N, 4 n + 13)`` of the current states (Section 6.2.2)."""
-        return teacher_observation(self.state, self.target, self.centres, self.radii, self.config.n_obstacles)
-
-    def _begin(self, i: int, seed: int | None, options: dict[str, Any]) -> None:
-        rows = slice(i, i + 1)
-        self._final_teacher[i] = teacher_observation(self.state[rows], self.target[rows], self.centres[rows],
-                                                     self.radii[rows], self.config.n_obstacles)[0]
-        super()._begin(i, seed, options)
-
-    def step_wait(self):
-        obs, rewards, dones, infos = super().step_wait()
-        for i in np.flatnonzero(dones):
-            infos[i]["terminal_teacher_observation"] = self._final_teacher[i].copy()
-        return obs, rewards, dones, infos
-
-
 # --------------------------------------------------------------------------- the learner
 
 def _rows(obs: Any, idx: th.Tensor) -> Any:
@@ -321,7 +288,8 @@ class TeacherStudentPPO(PPO):
     policy loss is importance-weighted (module docstring).
 
     ``policy`` and ``env`` (the student's, a ``VecEnv`` with ``teacher_observations()`` and
-    ``info["terminal_teacher_observation"]``, e.g. :class:`TeacherStudentVecEnv`) and the other
+    ``info["terminal_teacher_observation"]``, e.g.
+    :class:`~locsafe_core.envs.teacher_student.TeacherStudentVecEnv`) and the other
     keyword arguments are SB3 PPO's. ``teacher`` is the trained teacher ``pi_xi`` (an
     ``ActorCriticPolicy`` on the teacher's observation and the same action space; frozen and
     never updated). ``epsilon`` is a probability or a schedule of ``progress_remaining``;
@@ -462,7 +430,10 @@ class TeacherStudentPPO(PPO):
                     continue
                 with th.no_grad():
                     if teacher_values_used:
-                        last = self._teacher_values(info["terminal_teacher_observation"][None])[0]
+                        if info.get("terminal_teacher_observation") is None:
+                            raise ValueError("a truncated episode's info lacks 'terminal_teacher_observation'; "
+                                             "the env must give it for the bootstrap through V_xi")
+                        last = self._teacher_values(np.asarray(info["terminal_teacher_observation"])[None])[0]
                     else:
                         last = self.policy.predict_values(self.policy.obs_to_tensor(info["terminal_observation"])[0])[0]
                 rewards[i] += self.gamma * last

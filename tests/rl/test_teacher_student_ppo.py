@@ -13,9 +13,10 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.utils import obs_as_tensor
 
+from locsafe_core.envs.teacher_student import TeacherStudentVecEnv
 from locsafe_core.envs.tracking import TrackingVecEnv
 from locsafe_core.rl.teacher_student_ppo import (DEFAULT_EPSILON, LinearEpsilon, TeacherStudentPPO,
-                                                 TeacherStudentVecEnv, importance_weights, select_teacher)
+                                                 importance_weights, select_teacher)
 
 # small and fast: 4 envs, 16 steps a rollout, episodes of 10 steps so that time limits truncate
 SMALL = dict(n_steps=16, batch_size=32, n_epochs=2, device="cpu", policy_kwargs=dict(net_arch=[32, 32]))
