@@ -150,6 +150,21 @@ def test_advantages_from_the_student_critic_when_configured():
     assert buf.weights.max() <= 1 / (1 - 0.5) + 1e-6
 
 
+def test_the_weights_enter_the_policy_loss_only():
+    """With every weight 0 (and no entropy bonus) the actor does not move; the critic still
+    regresses on R(t) (Eq 6.7, unweighted)."""
+    model = TeacherStudentPPO("MlpPolicy", _state_env(), _other_teacher(), epsilon=0.5, seed=8,
+                              ent_coef=0.0, **SMALL)
+    _one_rollout(model)
+    model.rollout_buffer.weights[:] = 0.0
+    before = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    model.train()
+    after = model.policy.state_dict()
+    for k in before:
+        moved = not th.equal(before[k], after[k])
+        assert moved == (k.startswith("mlp_extractor.value_net") or k.startswith("value_net")), k
+
+
 @pytest.mark.parametrize("behaviour", ["thesis", "mixture"])
 def test_epsilon_zero_and_identical_teacher_is_sb3_ppo(behaviour):
     """Same seed, same data: one rollout and one train() give bit-identical parameters."""
