@@ -121,20 +121,23 @@ class _Recorder(BaseCallback):
 
 def run_ppo(make_model: Callable[[VecEnv], PPO], venv: VecEnv, total_steps: int, *,
             checkpoint_dir: Path | None = None, checkpoint_every: int = 10, checkpoint_minutes: float = 10.0,
-            progress: Callable[..., Any] | None = None, desc: str = "PPO") -> tuple[PPO, Curve, bool]:
+            progress: Callable[..., Any] | None = None, desc: str = "PPO",
+            model_class: type[PPO] = PPO) -> tuple[PPO, Curve, bool]:
     """Train ``make_model(venv)`` for ``total_steps`` environment steps; return
     ``(model, curve, resumed)``. With ``checkpoint_dir``, a checkpoint is written there
     after every ``checkpoint_every`` rollouts, or sooner once ``checkpoint_minutes`` have
     passed since the last one (so a stopped run loses little), and a run that finds one
     resumes from it.
-    ``progress(total=, initial=, desc=, unit=)`` makes the bar (tqdm-like; silent if ``None``)."""
+    ``progress(total=, initial=, desc=, unit=)`` makes the bar (tqdm-like; silent if ``None``).
+    ``model_class`` is the class ``make_model`` builds (PPO or a subclass), whose ``load``
+    reads a checkpoint back."""
     configure_torch()
     if not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
         raise ValueError(f"total_steps must be a positive integer, got {total_steps!r}")
     curve, resumed = Curve(), False
     if checkpoint_dir is not None and (Path(checkpoint_dir) / "curve.json").is_file():
         checkpoint_dir = Path(checkpoint_dir)
-        model = PPO.load(checkpoint_dir / "model.zip", env=venv, device="cpu")
+        model = model_class.load(checkpoint_dir / "model.zip", env=venv, device="cpu")
         curve = Curve.from_dict(json.loads((checkpoint_dir / "curve.json").read_text()))
         resumed = True
     else:
