@@ -10,7 +10,8 @@ the training setting with denormal floats *not* flushed to zero (see
 :mod:`locsafe_core.runtime`); and one update of the recurrent learner of
 Chapter 4b's LSTM DQN (:mod:`locsafe_core.rl.recurrent_dqn`; zero-state
 windows and R2D2 stored state), against the fused Fig 4.8 update. One torch
-thread, as in training.
+thread, as in training. A learner pays one update per ``train_freq``
+environment steps (1 in Chapter 4a, 4 for Chapter 4b's indoor agents).
 """
 
 from __future__ import annotations

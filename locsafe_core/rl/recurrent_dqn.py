@@ -27,6 +27,17 @@ epsilon-greedy exploration decayed per episode and a hard target copy every
 random actions before ``learning_starts`` steps, Adam, gradients clipped at
 norm 10, and a time-limit cut bootstrapped through.
 
+**When the network is updated.** Algorithm 1 samples a minibatch and takes
+a gradient step inside its step loop (lines 11-14), once per environment
+step; that is the default (``train_freq=1``, ``gradient_steps=1``). As SB3's
+DQN does, ``train_freq = k`` updates after every ``k``-th environment step
+instead (counted by ``num_timesteps``, so across episodes and across a
+checkpoint), and each update takes ``gradient_steps`` gradient steps: ``k``
+steps of acting per ``gradient_steps`` minibatches. ``k > 1`` is ours, a
+departure from Algorithm 1 that buys time where the update, not the
+environment, is the cost of a step. ``train_freq`` enters the config hash
+only when set to other than 1, so configs that leave it keep their hash.
+
 SB3 has no recurrent DQN (sb3-contrib's recurrent agent is PPO), hence this
 module. The learner serves Chapter 4b's LSTM DQN (thesis Fig 4.13, the
 indoor agent, which has an LSTM cell). Chapter 4a's agents are memoryless
@@ -39,7 +50,7 @@ from __future__ import annotations
 
 import copy
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -48,6 +59,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..config_fields import HASHED_ONLY_WHEN_SET
 from ..runtime import configure_torch
 from .dqn import LOSSES, td_loss
 from .episode_schedule import EpisodeClock
@@ -130,7 +142,9 @@ class RecurrentDQNConfig:
     burn_in: int = 8  # steps before them that only warm the memory up
     buffer_size: int = 1_000_000  # rows (observations)
     learning_starts: int = 1_000  # environment steps of random play
-    gradient_steps: int = 1  # per environment step
+    gradient_steps: int = 1  # per update
+    #: An update after every ``train_freq``-th environment step (1: Algorithm 1's every step).
+    train_freq: int = field(default=1, metadata=HASHED_ONLY_WHEN_SET)
     max_grad_norm: float = 10.0
     loss: str = "huber"  # or "mse" (rl.dqn.td_loss)
     stored_state: bool = False  # unroll windows from the actor's stored state (R2D2), not from zero
@@ -138,7 +152,10 @@ class RecurrentDQNConfig:
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
-        for name in ("lstm_hidden", "n_steps", "batch_size", "sequence_length", "buffer_size", "gradient_steps"):
+        if isinstance(self.train_freq, bool) or not isinstance(self.train_freq, (int, np.integer)):
+            raise ValueError(f"train_freq must be an integer >= 1, got {self.train_freq!r}")
+        for name in ("lstm_hidden", "n_steps", "batch_size", "sequence_length", "buffer_size", "gradient_steps",
+                     "train_freq"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
         if self.burn_in < 0 or self.learning_starts < 0:
@@ -218,7 +235,9 @@ class RecurrentDQN:
 
         Each episode is stored in replay when it ends (the recurrent network
         needs it whole); ``clock.end_episode`` then counts it, copies the
-        target when due and runs the hooks. ``seed`` seeds the first reset.
+        target when due and runs the hooks. From ``learning_starts`` on, with
+        a stored episode, every ``train_freq``-th step is followed by
+        ``gradient_steps`` calls of :meth:`update`. ``seed`` seeds the first reset.
         """
         cfg = self.config
         while not clock.finished:
@@ -238,7 +257,8 @@ class RecurrentDQN:
                 rewards.append(float(reward))
                 done = terminated or truncated
                 self.num_timesteps += 1
-                if self.num_timesteps >= cfg.learning_starts and self.replay.transitions:
+                if (self.num_timesteps >= cfg.learning_starts and self.replay.transitions
+                        and self.num_timesteps % cfg.train_freq == 0):
                     for _ in range(cfg.gradient_steps):
                         self.update()
             self.replay.add_episode(np.stack(observations), np.array(actions), np.array(rewards), terminated,

@@ -68,6 +68,21 @@ def test_paper_configs_follow_the_thesis():
     assert p.env.max_steps == 800
 
 
+def test_all_three_agents_update_after_every_4th_step_at_every_budget():
+    """The update frequency (ours) is one for P, B and M, so they take the same
+    number of updates per env step: RecurrentDQN's ``train_freq`` for P and B,
+    SB3's for M."""
+    for budget in ("smoke", "ci", "paper"):
+        for agent in ia.AGENTS:
+            cfg = ia.experiment(agent).config(budget)
+            assert cfg.train_freq == 4 and cfg.gradient_steps == 1
+            assert cfg.recurrent_config().train_freq == 4
+    m = ia.make_memoryless_model(ia.AGENT_M.config("smoke"), IndoorNavEnv())
+    assert (m.train_freq.frequency, m.train_freq.unit.value, m.gradient_steps) == (4, "step", 1)
+    with pytest.raises(ValueError, match="train_freq must be an integer >= 1, got 0"):
+        ia.IndoorTrainConfig("P", episodes=3, eval_tasks=2, train_freq=0)
+
+
 def test_the_recurrent_network_is_fig_4_13_and_m_drops_only_the_lstm():
     cfg = ia.AGENT_P.config("paper")
     net = RecurrentQNetwork(74, cfg.lstm_hidden, cfg.hidden, 5)

@@ -209,6 +209,72 @@ def test_checkpoint_restores_the_learner_exactly(tmp_path):
         assert torch.equal(p, q)
 
 
+def _learn_recording_updates(config, episodes, seed=1):
+    """``config``'s learner after ``episodes`` CueRecall episodes (3 steps each), and the
+    environment step after which each gradient step was taken."""
+    agent = RecurrentDQN(2, 2, config, seed=seed)
+    at, update = [], agent.update
+
+    def recorded():
+        at.append(agent.num_timesteps)
+        return update()
+
+    agent.update = recorded
+    agent.learn(CueRecall(), EpisodeClock(max_episodes=episodes, copy_target=agent.copy_target), seed=seed)
+    return agent, at
+
+
+_SMALL = dict(lstm_hidden=4, hidden=(8,), batch_size=4, sequence_length=2, burn_in=1, buffer_size=500,
+              learning_starts=10, stored_state=True)
+
+
+def test_by_default_every_step_is_followed_by_an_update_as_in_algorithm_1():
+    """Algorithm 1 lines 11-14: from ``learning_starts`` on (once an episode is
+    stored, after step 3) one gradient step after each environment step; an
+    explicit ``train_freq=1`` is the default bit for bit and keeps its hash."""
+    from locsafe_core.repro.provenance import _hashed_dict
+
+    default, at = _learn_recording_updates(RecurrentDQNConfig(**_SMALL), 40)
+    assert default.num_timesteps == 120 and at == list(range(10, 121)) and default.updates == 111
+    explicit, at_explicit = _learn_recording_updates(RecurrentDQNConfig(**_SMALL, train_freq=1), 40)
+    assert at_explicit == at
+    for p, q in zip(default.q_net.parameters(), explicit.q_net.parameters()):
+        assert torch.equal(p, q)
+    assert "train_freq" not in _hashed_dict(RecurrentDQNConfig(**_SMALL, train_freq=1))  # hashed as before it was
+    assert _hashed_dict(RecurrentDQNConfig(**_SMALL, train_freq=4))["train_freq"] == 4
+
+
+def test_train_freq_updates_after_every_kth_step_with_gradient_steps_each():
+    """``train_freq=4``: a quarter of the updates, after steps 12, 16, ..., 120
+    (counted across episodes); ``gradient_steps=2`` takes two at each."""
+    quarter, at = _learn_recording_updates(RecurrentDQNConfig(**_SMALL, train_freq=4), 40)
+    assert at == list(range(12, 121, 4)) and quarter.updates == 28  # 111 / 4, rounded at the ends
+    double, at2 = _learn_recording_updates(RecurrentDQNConfig(**_SMALL, train_freq=4, gradient_steps=2), 40)
+    assert at2 == [t for t in range(12, 121, 4) for _ in range(2)] and double.updates == 56
+
+
+def test_a_checkpoint_in_the_middle_of_a_train_freq_cycle_resumes_exactly(tmp_path):
+    """Stopped after 5 episodes (step 15: between updates at 12 and 16), saved,
+    loaded and run on: the same updates and weights as 10 episodes straight."""
+    config = RecurrentDQNConfig(**_SMALL, train_freq=4)
+    whole, at_whole = _learn_recording_updates(config, 10)
+    first = RecurrentDQN(2, 2, config, seed=1)
+    env = CueRecall()
+    clock = EpisodeClock(max_episodes=5, copy_target=first.copy_target)
+    first.learn(env, clock, seed=1)
+    assert first.num_timesteps == 15 and first.updates == 1
+    first.save(tmp_path)
+    again = RecurrentDQN.load(tmp_path)
+    assert again.config == config and again.config.train_freq == 4
+    resumed = EpisodeClock(max_episodes=10, copy_target=again.copy_target)
+    resumed.load_state(clock.state())
+    again.learn(env, resumed)
+    assert again.num_timesteps == whole.num_timesteps == 30
+    assert again.updates == whole.updates == len(at_whole) == 5
+    for p, q in zip(whole.q_net.parameters(), again.q_net.parameters()):
+        assert torch.equal(p, q)
+
+
 def test_config_rejects_bad_values():
     with pytest.raises(ValueError, match="sequence_length"):
         RecurrentDQNConfig(sequence_length=0)
@@ -216,3 +282,7 @@ def test_config_rejects_bad_values():
         RecurrentDQNConfig(gamma=1.5)
     with pytest.raises(ValueError, match="loss"):
         RecurrentDQNConfig(loss="l1")
+    with pytest.raises(ValueError, match="train_freq must be >= 1, got 0"):
+        RecurrentDQNConfig(train_freq=0)
+    with pytest.raises(ValueError, match="train_freq must be an integer"):
+        RecurrentDQNConfig(train_freq=2.5)

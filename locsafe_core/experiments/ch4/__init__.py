@@ -10,4 +10,11 @@ The outdoor landmark task (Sections 4.2, 4.3.1):
 - :mod:`.route_oracle`, :mod:`.search_driver`, :mod:`.imitation`: reference
   drivers and the oracle's students;
 - :mod:`.outdoor_figures`: the chapter's figures and tables.
+
+The indoor Lidar task (Sections 4.2.2, 4.3.2):
+
+- :mod:`.indoor_agents`: agents P, B and M (Fig 4.13's LSTM DQN with and
+  without ``r_lost``, and P without its LSTM), as registered experiments;
+- :mod:`.indoor_evaluation`: the held-out tasks, the pose and protocol
+  settings they are scored in, rate tables.
 """

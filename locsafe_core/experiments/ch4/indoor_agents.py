@@ -28,9 +28,24 @@ Chapter 4a. Everything the two share is set the same: Adam at Table 4.1's
 rate, gamma, per-episode epsilon decay and target copy
 (:class:`~locsafe_core.rl.episode_schedule.EpisodeClock`), the ``n``-step
 target, the loss, random play before ``learning_starts``, one gradient step
-per control period, and each update trains on the same number of steps: M
-draws ``windows * sequence_length`` single transitions where P draws
-``windows`` windows of ``sequence_length`` trained steps.
+after every ``train_freq``-th control period (SB3's ``train_freq`` for M,
+:class:`~locsafe_core.rl.recurrent_dqn.RecurrentDQNConfig`'s for P and B),
+and each update trains on the same number of steps: M draws
+``windows * sequence_length`` single transitions where P draws ``windows``
+windows of ``sequence_length`` trained steps.
+
+**Update frequency** (ours). Algorithm 1 takes a gradient step after every
+control period (lines 11-14); the indoor agents take one after every 4th
+(``train_freq=4``), all three alike, so they keep the same number of
+updates per step. On this project's 2-core machine the recurrent update (16
+windows of 4 + 8 steps through the LSTM and the 512-wide layers) costs
+12-14 ms of CPU time, M's 8, against about 3 for the env's step with its
+scan matching and 1 for acting: updating every step would put a paper run
+of P or B, about a million steps, near 4.5 hours (M: 3), every 4th step
+puts it near 2 hours (M: 1.3). 4 is the update frequency of the original
+DQN (Mnih et al. 2015) and SB3's DQN default; each stored step is still
+trained on about 32 times (128 trained steps per update). The thesis gives
+no update frequency other than Algorithm 1's.
 
 **Sequence replay of P and B** (:mod:`locsafe_core.rl.sequence_replay`):
 R2D2's stored state with a short burn-in (``stored_state=True``). An indoor
@@ -132,7 +147,8 @@ class IndoorTrainConfig:
     learning_starts: int = 1_000  # steps of random play
     n_steps: int = 5
     loss: str = "mse"  # Eq 4.4
-    gradient_steps: int = 1  # per control period
+    gradient_steps: int = 1  # per update
+    train_freq: int = 4  # an update after every 4th control period (the module docstring)
     hidden: tuple[int, ...] = (512, 512)  # dense layers before the output (Fig 4.13's three dense layers)
     lstm_hidden: int = 64  # the LSTM cell (P, B)
     windows: int = 16  # windows per update (P, B); M draws windows * sequence_length transitions
@@ -158,7 +174,7 @@ class IndoorTrainConfig:
         if (self.env.observation_size, len(self.env.angular_velocities)) != (N_INPUTS, N_ACTIONS):
             raise ValueError(f"the Fig 4.13 network takes {N_INPUTS} inputs onto {N_ACTIONS} actions; the env "
                              f"gives {self.env.observation_size} and {len(self.env.angular_velocities)}")
-        for name in ("episodes", "eval_tasks", "checkpoint_every", "windows", "sequence_length"):
+        for name in ("episodes", "eval_tasks", "checkpoint_every", "windows", "sequence_length", "train_freq"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -177,7 +193,7 @@ class IndoorTrainConfig:
             lstm_hidden=self.lstm_hidden, hidden=tuple(self.hidden), learning_rate=self.learning_rate,
             gamma=self.gamma, n_steps=self.n_steps, batch_size=self.windows, sequence_length=self.sequence_length,
             burn_in=self.burn_in, buffer_size=self.replay_buffer, learning_starts=self.learning_starts,
-            gradient_steps=self.gradient_steps, loss=self.loss, stored_state=True)
+            gradient_steps=self.gradient_steps, train_freq=self.train_freq, loss=self.loss, stored_state=True)
 
 
 class EpisodeRecorder(gym.Wrapper):
@@ -237,7 +253,8 @@ def make_memoryless_model(cfg: IndoorTrainConfig, env: gym.Env):
 
     return dqn_class(cfg)(
         "MlpPolicy", env, learning_rate=cfg.learning_rate, gamma=cfg.gamma, buffer_size=cfg.replay_buffer,
-        learning_starts=cfg.learning_starts, batch_size=cfg.windows * cfg.sequence_length, train_freq=1,
+        learning_starts=cfg.learning_starts, batch_size=cfg.windows * cfg.sequence_length,
+        train_freq=cfg.train_freq,
         gradient_steps=cfg.gradient_steps, n_steps=cfg.n_steps, exploration_initial_eps=1.0,
         exploration_final_eps=cfg.epsilon_min,
         policy_kwargs=dict(net_arch=list(cfg.hidden), optimizer_kwargs=dict(fused=True)),
@@ -285,10 +302,10 @@ class _Memoryless:
     """M: SB3's DQN (resumes as Chapter 4a's agents do: model and replay, not SB3's random streams)."""
 
     def __init__(self, cfg: IndoorTrainConfig, env: EpisodeRecorder, checkpoint: Path | None):
-        from .training import _resume_model
+        from .training import resume_model
 
         self.cfg = cfg
-        self.model = make_memoryless_model(cfg, env) if checkpoint is None else _resume_model(cfg, env, checkpoint)
+        self.model = make_memoryless_model(cfg, env) if checkpoint is None else resume_model(cfg, env, checkpoint)
         self.resumed = checkpoint is not None
 
     @property

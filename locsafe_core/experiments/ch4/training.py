@@ -119,7 +119,7 @@ def make_model(cfg: TrainConfig, env):
     )
 
 
-def _resume_model(cfg: TrainConfig, env, directory):
+def resume_model(cfg: TrainConfig, env, directory):
     """The model and replay buffer of the checkpoint in ``directory``."""
     import warnings
 
@@ -163,7 +163,7 @@ def train(cfg: TrainConfig, ctx: TrainContext) -> Artifact:
     kept_weights: bytes | None = None  # the network best on validation so far, serialised
     ckpt = ctx.checkpoint_dir
     resumed = (ckpt / "schedule.json").is_file()
-    model = _resume_model(cfg, env, ckpt) if resumed else make_model(cfg, env)
+    model = resume_model(cfg, env, ckpt) if resumed else make_model(cfg, env)
     schedule = EpisodeSchedule(epsilon_decay=cfg.epsilon_decay, epsilon_min=cfg.epsilon_min,
                                target_update_episodes=cfg.target_update_episodes, max_episodes=cfg.episodes)
     if resumed:
