@@ -154,3 +154,19 @@ def test_failure_causes_read_the_ground_where_vo_was_lost():
     causes = ev.failure_causes(ev.AgentResult("vo_state_based", 0, episodes), tasks, (3.0, 2.0))
     assert causes == {"unfavoured ground": 1, "over textured ground": 1}
     assert ev.untextured_share(water, (0.0, 0.0), (3.0, 2.0)) == 1.0
+
+
+def test_crash_causes_read_the_rule_off_the_last_position():
+    from locsafe_core.envs.drone_state import DroneStateConfig
+    from locsafe_core.sim.terrain import Terrain, uniform_terrain
+
+    c = DroneStateConfig()
+    grass = uniform_terrain(Terrain.GRASS, (20.0, 20.0), seed=1)
+    x0, x1, y0, y1 = grass.extent
+    mid = (0.5 * (x0 + x1), 0.5 * (y0 + y1))
+    ends = [(*mid, 0.2), (*mid, 2.5 * c.altitude), (x1 + 1.0, mid[1], c.altitude), (*mid, c.altitude)]
+    episodes = [ev.Episode(0, "crash", 3, 0.1, 5.0, np.array([[*mid, c.altitude], end]), None) for end in ends]
+    episodes.append(ev.Episode(0, "success", 3, 0.1, 0.1, np.array([[*mid, c.altitude]] * 2), None))
+    tasks = [ev.CustomTask(0, grass, mid, (mid[0] + 5.0, mid[1]))]
+    causes = ev.crash_causes(ev.AgentResult("gt_state_based", 0, episodes), tasks, c)
+    assert causes == {"too low": 1, "too high": 1, "off the terrain": 1, "tilted over": 1}

@@ -365,3 +365,29 @@ def failure_causes(result: AgentResult, tasks: Sequence[Task | CustomTask], foot
         share = untextured_share(by_index[e.task].terrain(), e.true_path[-1], footprint)
         causes["unfavoured ground" if share > 0.5 else "over textured ground"] += 1
     return causes
+
+
+#: The crash rules of :func:`~locsafe_core.envs.drone_state.crashed`, in the order they are read.
+CRASH_CAUSES = ("too low", "too high", "off the terrain", "tilted over")
+
+
+def crash_causes(result: AgentResult, tasks: Sequence[Task | CustomTask], config: DroneStateConfig) -> dict[str, int]:
+    """Which crash rule ended each of ``result``'s crashes (:data:`CRASH_CAUSES`), read off the last
+    true position: below ``min_altitude``, above ``max_altitude_factor`` times the altitude, off
+    the task's terrain, and otherwise the tilt limit (the one rule the position cannot show)."""
+    by_index = {t.index: t for t in tasks}
+    causes = dict.fromkeys(CRASH_CAUSES, 0)
+    for e in result.episodes:
+        if e.outcome != "crash":
+            continue
+        x, y, z = e.true_path[-1]
+        x0, x1, y0, y1 = by_index[e.task].terrain(tuple(config.terrain_size)).extent
+        if z < config.min_altitude:
+            causes["too low"] += 1
+        elif z > config.max_altitude_factor * config.altitude:
+            causes["too high"] += 1
+        elif not (x0 <= x <= x1 and y0 <= y <= y1):
+            causes["off the terrain"] += 1
+        else:
+            causes["tilted over"] += 1
+    return causes
