@@ -664,13 +664,15 @@ class TrackingVecEnv(ArrayVecEnv):
         self.steps[i] = 0
         self._controller.reset_vehicles(np.array([i]))
 
-    def _observations(self):
+    def _observations(self, rows: np.ndarray | None = None):
+        """Every environment's observation, or only those of the indices ``rows`` (in that order)."""
         c = self.config
+        state, target, centres, radii = ((self.state, self.target, self.centres, self.radii) if rows is None else
+                                         (self.state[rows], self.target[rows], self.centres[rows], self.radii[rows]))
         if c.observation == "teacher":
-            return teacher_observation(self.state, self.target, self.centres, self.radii, c.n_obstacles)
-        return {"depth": depth_image(self._camera, self.state, self.target, self.centres, self.radii,
-                                     self._limits.radius),
-                "state": student_state(self.state, self.target)}
+            return teacher_observation(state, target, centres, radii, c.n_obstacles)
+        return {"depth": depth_image(self._camera, state, target, centres, radii, self._limits.radius),
+                "state": student_state(state, target)}
 
     def step_wait(self):
         if self._actions is None:
@@ -693,6 +695,11 @@ class TrackingVecEnv(ArrayVecEnv):
                             reward_terms=verdict.terms(int(i)))
             infos[i]["TimeLimit.truncated"] = code == TIMEOUT
             self._begin(int(i), None, {})
-        if len(finished):
-            obs = self._observations()
+        if len(finished):                                    # only the restarted rows change
+            fresh = self._observations(finished)
+            if isinstance(obs, dict):
+                for key, value in fresh.items():
+                    obs[key][finished] = value
+            else:
+                obs[finished] = fresh
         return obs, verdict.reward.astype(np.float32), done, infos

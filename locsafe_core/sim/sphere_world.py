@@ -117,6 +117,12 @@ def _points(points: np.ndarray, name: str) -> np.ndarray:
     return np.atleast_2d(p)
 
 
+def _norm2(v: np.ndarray) -> np.ndarray:
+    """``|v|^2`` over the last axis of length 3, summed left to right as ``np.sum`` does."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return x * x + y * y + z * z
+
+
 def closest_spheres(point: np.ndarray, centres: np.ndarray, radii: np.ndarray,
                     n: int) -> tuple[np.ndarray, np.ndarray]:
     """The ``n`` spheres with the nearest surfaces to each ``point`` ``(N, 3)``, nearest first:
@@ -126,16 +132,17 @@ def closest_spheres(point: np.ndarray, centres: np.ndarray, radii: np.ndarray,
     c, r = _worlds(centres, radii)
     p = _points(point, "point")
     rel = c - p[:, None, :]
-    gap = np.sqrt(np.sum(rel * rel, axis=-1)) - r                     # (N, M)
+    gap = np.sqrt(_norm2(rel)) - r                                     # (N, M)
     m = gap.shape[1]
     k = min(n, m)
     out_rel = np.zeros((len(p), n, 3))
     out_r = np.zeros((len(p), n))
     if k:
+        rows = np.arange(len(p))[:, None]
         part = np.argpartition(gap, k - 1, axis=1)[:, :k] if k < m else np.broadcast_to(np.arange(m), gap.shape)
-        order = np.take_along_axis(part, np.argsort(np.take_along_axis(gap, part, axis=1), axis=1), axis=1)
-        out_rel[:, :k] = np.take_along_axis(rel, order[..., None], axis=1)
-        out_r[:, :k] = np.take_along_axis(np.broadcast_to(r, gap.shape), order, axis=1)
+        order = part[rows, np.argsort(gap[rows, part], axis=1)]
+        out_rel[:, :k] = rel[rows, order]
+        out_r[:, :k] = np.broadcast_to(r, gap.shape)[rows, order]
     return out_rel, out_r
 
 
@@ -145,8 +152,7 @@ def collides(point: np.ndarray, body_radius: float, centres: np.ndarray, radii: 
     ``r^i + body_radius``, or the body below ``ground_z + body_radius``; ``(N,)`` bool."""
     c, r = _worlds(centres, radii)
     p = _points(point, "point")
-    rel = c - p[:, None, :]
-    hit = np.any(np.sum(rel * rel, axis=-1) <= (r + body_radius) ** 2, axis=1)
+    hit = np.any(_norm2(c - p[:, None, :]) <= (r + body_radius) ** 2, axis=1)
     return hit | (p[:, 2] - body_radius <= ground_z)
 
 
@@ -165,11 +171,14 @@ def occluders(camera: np.ndarray, target: np.ndarray, centres: np.ndarray, radii
     c, r = _worlds(centres, radii)
     o, t = _points(camera, "camera"), _points(target, "target")
     sight = t - o                                                      # Op_t, (N, 3)
-    length2 = np.maximum(np.sum(sight * sight, axis=-1), 1e-12)
-    oc = c - o[:, None, :]
-    along = np.sum(oc * sight[:, None, :], axis=-1) / length2[:, None]  # (N, M), 0 at O, 1 at p_t
-    foot = o[:, None, :] + np.minimum(along, 1.0)[..., None] * sight[:, None, :]
-    d2 = np.sum((c - foot) ** 2, axis=-1)
+    length2 = np.maximum(_norm2(sight), 1e-12)
+    # per component, (N, M) each; the dot product summed as np.sum does, from 0
+    (ox, oy, oz), (sx, sy, sz) = o[:, :, None].transpose(1, 0, 2), sight[:, :, None].transpose(1, 0, 2)
+    cx, cy, cz = c[..., 0], c[..., 1], c[..., 2]
+    along = (0.0 + (cx - ox) * sx + (cy - oy) * sy + (cz - oz) * sz) / length2[:, None]  # 0 at O, 1 at p_t
+    near = np.minimum(along, 1.0)
+    dx, dy, dz = cx - (ox + near * sx), cy - (oy + near * sy), cz - (oz + near * sz)
+    d2 = dx * dx + dy * dy + dz * dz
     return (along >= 0.0) & (d2 <= (r + margin) ** 2)
 
 

@@ -105,21 +105,23 @@ def desired_velocity(state: np.ndarray, goal: np.ndarray, centres: np.ndarray, r
     limited to ``max_speed``."""
     p = state[:, :2]
     to_goal = goal - p
-    dist = np.sqrt(np.sum(to_goal * to_goal, axis=-1))
+    dist = np.sqrt(to_goal[:, 0] * to_goal[:, 0] + to_goal[:, 1] * to_goal[:, 1])
     heading = to_goal / np.maximum(dist, 1e-9)[:, None]
     speed = limits.cruise_speed * np.minimum(1.0, dist / limits.slow_radius)
     v = heading * speed[:, None]
     if centres.shape[1]:
-        away = p[:, None, :] - centres[:, :, :2]                       # (N, M, 2)
-        d = np.sqrt(np.sum(away * away, axis=-1))
-        unit = away / np.maximum(d, 1e-9)[..., None]
+        # per component, (N, M) each: "away" from every sphere, its length and direction
+        away_x, away_y = p[:, 0:1] - centres[:, :, 0], p[:, 1:2] - centres[:, :, 1]
+        d = np.sqrt(away_x * away_x + away_y * away_y)
+        scale = np.maximum(d, 1e-9)
+        unit_x, unit_y = away_x / scale, away_y / scale
         gap = np.maximum(d - radii - limits.radius, 1e-3)
         push = np.where(gap < limits.influence, limits.repulsion * (1.0 / gap - 1.0 / limits.influence), 0.0)
-        # "away" turned by 90 deg, to whichever side makes progress towards the goal
-        perp = np.stack([-unit[..., 1], unit[..., 0]], axis=-1)
-        side = np.sign(perp[..., 0] * heading[:, None, 0] + perp[..., 1] * heading[:, None, 1])
-        tangent = perp * np.where(side == 0.0, 1.0, side)[..., None]
-        v = v + np.sum((unit + tangent) * push[..., None], axis=1)
+        # "away" turned by 90 deg, (-unit_y, unit_x), to whichever side makes progress towards the goal
+        side = np.sign(-unit_y * heading[:, 0:1] + unit_x * heading[:, 1:2])
+        side = np.where(side == 0.0, 1.0, side)
+        pushed = np.stack([(unit_x + -unit_y * side) * push, (unit_y + unit_x * side) * push], axis=-1)
+        v = v + np.sum(pushed, axis=1)
     return np.clip(v, -limits.max_speed, limits.max_speed)
 
 

@@ -202,6 +202,45 @@ def test_batched_equals_single_step_for_step(mode):
     assert dones >= 1
 
 
+@pytest.mark.parametrize("mode", ["teacher", "student"])
+def test_batched_equals_single_envs_through_partial_resets(mode):
+    """Hard actions on some envs end their episodes early and at different steps, so the batch
+    restarts a few of its rows while the others fly on; every row still matches its single env
+    bit for bit: observations, rewards, terms, outcomes, terminal observations and states."""
+    n, steps = 6, 150
+    venv = TrackingVecEnv(n, observation=mode)
+    venv.seed(10)
+    venv.reset()
+    envs = [TrackingEnv(observation=mode) for _ in range(n)]
+    for i, env in enumerate(envs):
+        env.reset(seed=10 + i)
+    rng = np.random.default_rng(1)
+    scale = np.array([1.2, 1.2, 0.6, 0.3, 0.1, 1.2])[:, None]    # beyond the box too: clipped alike
+    partial, episodes = 0, np.ones(n, dtype=int)
+    for _ in range(steps):
+        actions = (rng.uniform(-1.0, 1.0, (n, 4)) * scale).astype(np.float32)
+        batch_obs, rewards, done, infos = venv.step(actions)
+        partial += bool(0 < done.sum() < n)
+        for i, env in enumerate(envs):
+            obs, reward, terminated, truncated, info = env.step(actions[i])
+            assert reward == rewards[i] and (terminated or truncated) == done[i]
+            assert info["outcome"] == infos[i]["outcome"]
+            if done[i]:
+                episodes[i] += 1
+                assert infos[i]["reward_terms"] == info["reward_terms"]
+                final = infos[i]["terminal_observation"]
+                for key in (["depth", "state"] if mode == "student" else [None]):
+                    np.testing.assert_array_equal(final if key is None else final[key],
+                                                  obs if key is None else obs[key])
+                obs, _ = env.reset()
+            np.testing.assert_array_equal(venv.state[i], env.tracker_state)
+            np.testing.assert_array_equal(venv.target[i], env.target_state)
+            for key in (["depth", "state"] if mode == "student" else [None]):
+                np.testing.assert_array_equal(batch_obs[i] if key is None else batch_obs[key][i],
+                                              obs if key is None else obs[key])
+    assert partial >= 3 and episodes.max() >= 3
+
+
 def _pursuit(env: TrackingEnv, gap: float = 2.0) -> np.ndarray:
     """A scripted tracker (test helper): a PD law on the point ``gap`` behind the target, turned into
     collective thrust and body rates by a geometric attitude law, facing the target."""
