@@ -12,7 +12,8 @@ building (182 wall segments):
 - one env step (cast, match, map update, observation, reward) beside the
   same env with both references swapped in.
 
-``--calibrate`` drives the scripted routes of :data:`ROUTES` (rooms, halls and
+``--calibrate`` drives the scripted routes of
+:data:`~locsafe_core.experiments.ch4.indoor_figures.ROUTES` (rooms, halls and
 the three corridors at 0, 20 and 45 degrees to the grid) with the env's
 settings and prints ``det C`` percentiles by region: the provisional
 ``det_threshold`` of :class:`~locsafe_core.envs.indoor_nav.IndoorNavConfig`.
@@ -27,83 +28,17 @@ import numpy as np
 
 from . import against, median_seconds, report
 from .scan_matching import reference_cast, reference_match
-from ..envs.indoor_nav import IndoorNavEnv, scripted_drive
+from ..envs.indoor_nav import IndoorNavEnv
+from ..experiments.ch4.indoor_figures import (  # noqa: F401  (re-exported)
+    ROUTES, calibration_drives, calibration_rows, first_run, in_corridor)
 from ..sim.lidar import LidarScan
 from ..slam.scan_matcher import ScanMatchResult
 
-#: Scripted routes through the training building: ``(start pose, waypoints)``; a step counts
-#: as a corridor step when :func:`in_corridor` says so.
-ROUTES = {
-    "corridor 0 deg": ((1.5, 5.0, 0.0), [(5.5, 5.0), (16.5, 5.0), (19.0, 3.0)]),
-    "corridor 45 deg": ((1.5, 3.5, 0.8), [(2.8, 5.8), (10.2, 13.2), (11.0, 15.5)]),
-    "corridor 20 deg": ((18.0, 3.0, 1.6), [(18.2, 6.0), (15.6, 13.0), (15.0, 15.5)]),
-    "rooms and halls": ((2.6, 2.5, -1.2), [(2.7, 1.0), (1.6, 0.3), (1.6, -2.2), (3.5, -2.3), (6.5, -3.6),
-                                           (9.5, -2.7), (12.5, -3.6), (15.5, -2.5), (18.5, -3.8), (20.4, -2.5),
-                                           (20.4, 0.5), (21.0, 2.2), (23.2, 3.0), (24.8, 5.0), (24.0, 7.8),
-                                           (24.6, 10.4), (23.8, 13.0), (23.6, 15.5), (21.0, 15.5), (18.5, 15.5)]),
-}
-
-
-def in_corridor(xy: np.ndarray) -> np.ndarray:
-    """Whether positions ``(T, 2)`` lie inside one of the training building's three corridors,
-    more than 1 m from its ends (a 1 m strip inside each door is the entrance)."""
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    out = np.zeros(len(xy), dtype=bool)
-    for start, heading, length in (((6.0, 5.0), 0.0, 10.0), ((3.0, 6.0), 45.0, 7.0 * np.sqrt(2)),
-                                   ((18.2, 6.0), 110.0, 7.0 / np.sin(np.radians(70.0)))):
-        d = np.array([np.cos(np.radians(heading)), np.sin(np.radians(heading))])
-        rel = xy - start
-        along, across = rel @ d, rel @ np.array([-d[1], d[0]])
-        out |= (along > 1.0) & (along < length - 1.0) & (np.abs(across) < 0.6)
-    return out
-
-
-def first_run(over: np.ndarray, length: int) -> int | None:
-    """Index of the step that completes the first run of ``length`` consecutive ``True``."""
-    run = 0
-    for i, flag in enumerate(over):
-        run = run + 1 if flag else 0
-        if run >= length:
-            return i
-    return None
-
-
 def calibrate(seeds: int = 2) -> list[dict]:
-    """det C on the scripted routes, room and hall steps (before a corridor) apart from corridor steps.
-
-    Per route and seed: the median and 95th percentile of ``det C`` in each
-    part, the fraction of room steps over the threshold, how many times the
-    patience rule would call a room "lost", and for the corridor part the
-    step (counted from entering the corridor) and the pose error at which
-    it first would.
-    """
-    env = IndoorNavEnv(r_lost_on=False, max_steps=5000)
-    c = env.config
-    rows = []
-    for name, (start, waypoints) in ROUTES.items():
-        for seed in range(seeds):
-            trace = scripted_drive(env, np.array(start), np.array(waypoints), seed=seed, max_steps=1500)
-            det = trace.det_covariance
-            over = det > c.det_threshold
-            corridor = in_corridor(trace.true_pose[:, :2])
-            entry = int(np.argmax(corridor)) if corridor.any() else len(det)
-            room = slice(0, max(entry - 20, 0))     # 1 m short of the corridor entrance
-            room_lost, run = 0, 0
-            for flag in over[room]:
-                run = run + 1 if flag else 0
-                room_lost += run == c.lost_patience
-            row = {"route": name, "seed": seed, "room_steps": len(det[room]),
-                   "room_det_p50": float(np.median(det[room])), "room_det_p95": float(np.percentile(det[room], 95)),
-                   "room_over": float(over[room].mean()), "room_lost_events": room_lost}
-            if corridor.any():
-                lost = first_run(over[room.stop:], c.lost_patience)
-                row |= {"corr_det_p50": float(np.median(det[corridor])),
-                        "corr_det_p95": float(np.percentile(det[corridor], 95)),
-                        "lost_step_after_entry": None if lost is None else lost + room.stop - entry,
-                        "pose_error_at_lost": None if lost is None else float(trace.pose_error[lost + room.stop]),
-                        "max_pose_error": float(trace.pose_error.max())}
-            rows.append(row)
-    return rows
+    """det C on the scripted routes with the env's settings, room and hall steps (before a
+    corridor) apart from corridor steps: :func:`~locsafe_core.experiments.ch4.indoor_figures.calibration_rows`."""
+    config = IndoorNavEnv().config
+    return calibration_rows(calibration_drives(seeds, config), config.det_threshold, config.lost_patience)
 
 
 class _LoopReferenceEnv(IndoorNavEnv):
