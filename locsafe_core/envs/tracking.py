@@ -266,6 +266,11 @@ class TrackingConfig:
 # Every function takes one task (``(17,)`` tracker state, ``(4,)`` target) or N (``(N, 17)``, ``(N, 4)``);
 # the sphere arrays are ``(N, M, 3)`` and ``(N, M)``. TrackingEnv and TrackingVecEnv both step through them.
 
+def _clip(x: np.ndarray, bound: float) -> np.ndarray:
+    """``x`` clipped to ``[-bound, bound]``: ``np.clip``'s numbers without its call overhead."""
+    return np.minimum(np.maximum(x, -bound), bound)
+
+
 def rate_command(action: Any, config: TrackingConfig,
                  params: QuadrotorParams = FLIGHTMARE_QUADROTOR) -> tuple[np.ndarray, np.ndarray]:
     """Collective thrust (N) ``(...)`` and body rates (rad/s) ``(..., 3)`` of actions ``(..., 4)``
@@ -279,7 +284,7 @@ def rate_command(action: Any, config: TrackingConfig,
         raise ValueError(f"action must have shape (..., 4), [f_T, w_x, w_y, w_z], got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite (NaN or infinity in [f_T, w_x, w_y, w_z]), got {action!r}")
-    a = np.clip(a, -1.0, 1.0)
+    a = _clip(a, 1.0)
     weight = params.weight
     thrust = weight + a[..., 0] * (weight - 4.0 * params.thrust_coefficient * params.motor_speed_min ** 2)
     return thrust, a[..., 1:] * np.asarray(config.body_rate_limit)
@@ -341,7 +346,7 @@ def judge(state: np.ndarray, target: np.ndarray, goal: np.ndarray, centres: np.n
     vertical = np.where(np.abs(psi) >= beta / 2, -k * np.exp(np.abs(psi) - beta / 2), 0.0)  # Eq 6.12
     visibility = config.visibility_weight * (horizontal + vertical)                        # Eq 6.10
     rel = p - p_t
-    distance = np.sqrt(np.sum(rel * rel, axis=1))
+    distance = np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1] + rel[:, 2] * rel[:, 2])
     out_of_band = (distance < config.d_lower) | (distance > config.d_upper)
     safe = np.where(out_of_band, config.r_safe_distance, 0.0)                              # Eq 6.13
     hit = collides(p, config.tracker_radius, centres, radii)
@@ -352,7 +357,7 @@ def judge(state: np.ndarray, target: np.ndarray, goal: np.ndarray, centres: np.n
     off_altitude = (p[:, 2] < lo) | (p[:, 2] > hi)
     altitude = np.where(off_altitude, config.r_altitude, 0.0)
     to_goal = goal - target[:, :2]
-    arrived = np.sum(to_goal * to_goal, axis=1) <= config.goal_radius ** 2
+    arrived = to_goal[:, 0] * to_goal[:, 0] + to_goal[:, 1] * to_goal[:, 1] <= config.goal_radius ** 2
     code = np.where(arrived, TARGET_ARRIVED, NO_OUTCOME)
     code = np.where(off_altitude, ALTITUDE, code)
     code = np.where(out_of_band, DISTANCE, code)
@@ -365,12 +370,18 @@ def judge(state: np.ndarray, target: np.ndarray, goal: np.ndarray, centres: np.n
 
 def student_state(state: np.ndarray, target: np.ndarray) -> np.ndarray:
     """``[v_tracker, q_tracker, p_target, v_target]`` ``(N, 13)`` float32, clipped (module docstring)."""
-    n = len(state)
-    rel = np.clip(target_position(target) - state[:, POSITION], -REACH, REACH)
-    v_t = np.concatenate([target[:, 2:], np.zeros((n, 1))], axis=1)
-    parts = [np.clip(state[:, VELOCITY], -VELOCITY_LIMIT, VELOCITY_LIMIT), state[:, ATTITUDE], rel,
-             np.clip(v_t, -VELOCITY_LIMIT, VELOCITY_LIMIT)]
-    return np.concatenate(parts, axis=1).astype(np.float32)
+    out = np.empty((len(state), 13), dtype=np.float32)
+    _student_state(state, target, out)
+    return out
+
+
+def _student_state(state: np.ndarray, target: np.ndarray, out: np.ndarray) -> None:
+    """:func:`student_state` written into the float32 columns ``out`` ``(N, 13)``."""
+    out[:, 0:3] = _clip(state[:, VELOCITY], VELOCITY_LIMIT)
+    out[:, 3:7] = state[:, ATTITUDE]
+    out[:, 7:10] = _clip(target_position(target) - state[:, POSITION], REACH)
+    out[:, 10:12] = _clip(target[:, 2:], VELOCITY_LIMIT)
+    out[:, 12] = 0.0                                             # the target's v_z
 
 
 def teacher_observation(state: np.ndarray, target: np.ndarray, centres: np.ndarray, radii: np.ndarray,
@@ -378,8 +389,12 @@ def teacher_observation(state: np.ndarray, target: np.ndarray, centres: np.ndarr
     """``[p_obstacle x n, r_obstacle x n, v_tracker, q_tracker, p_target, v_target]`` ``(N, 4 n + 13)``
     float32 (Section 6.2.2): the ``n`` spheres nearest the tracker (:func:`closest_spheres`)."""
     rel, r = closest_spheres(state[:, POSITION], centres, radii, n_obstacles)
-    rel = np.clip(rel.reshape(len(state), -1), -REACH, REACH)
-    return np.concatenate([rel.astype(np.float32), r.astype(np.float32), student_state(state, target)], axis=1)
+    n, k = len(state), 3 * n_obstacles
+    out = np.empty((n, 4 * n_obstacles + 13), dtype=np.float32)
+    out[:, :k] = _clip(rel.reshape(n, -1), REACH)
+    out[:, k:k + n_obstacles] = r
+    _student_state(state, target, out[:, k + n_obstacles:])
+    return out
 
 
 def depth_image(camera: DepthCamera, state: np.ndarray, target: np.ndarray, centres: np.ndarray,

@@ -84,16 +84,18 @@ def generate_world(seed: int | np.random.Generator, count: int = 20, radius: tup
     points = np.asarray(keep_clear, dtype=float)
     points = np.zeros((0, 2)) if points.size == 0 else np.atleast_2d(points)[:, :2]
     centres, radii = np.zeros((0, 2)), np.zeros(0)
+    # rng.uniform's numbers (low + (high - low) U, the same draws) without its per-call broadcasting
+    low, span = np.array([x0, y0]), np.array([x1 - x0, y1 - y0])
     for _ in range(50):
         if len(radii) >= count:
             break
-        c = rng.uniform((x0, y0), (x1, y1), size=(4 * count + 8, 2))
-        r = rng.uniform(lo, hi, size=len(c))
+        c = low + span * rng.random((4 * count + 8, 2))
+        r = lo + (hi - lo) * rng.random(len(c))
         if len(points):
-            d = np.sqrt(np.sum((c[:, None, :] - points[None]) ** 2, axis=-1))
-            keep = np.all(d >= r[:, None] + clearance, axis=1)
+            dx, dy = c[:, 0:1] - points[:, 0], c[:, 1:2] - points[:, 1]
+            keep = np.all(np.sqrt(dx * dx + dy * dy) >= r[:, None] + clearance, axis=1)
             c, r = c[keep], r[keep]
-        centres, radii = np.concatenate([centres, c]), np.concatenate([radii, r])
+        centres, radii = (c, r) if not len(radii) else (np.concatenate([centres, c]), np.concatenate([radii, r]))
     if len(radii) < count:
         raise RuntimeError(f"could not place {count} spheres in {extent} clear of {len(points)} point(s)")
     centres = np.concatenate([centres[:count], np.full((count, 1), SPHERE_Z)], axis=1)

@@ -121,8 +121,8 @@ def desired_velocity(state: np.ndarray, goal: np.ndarray, centres: np.ndarray, r
         side = np.sign(-unit_y * heading[:, 0:1] + unit_x * heading[:, 1:2])
         side = np.where(side == 0.0, 1.0, side)
         pushed = np.stack([(unit_x + -unit_y * side) * push, (unit_y + unit_x * side) * push], axis=-1)
-        v = v + np.sum(pushed, axis=1)
-    return np.clip(v, -limits.max_speed, limits.max_speed)
+        v = v + np.add.reduce(pushed, axis=1)
+    return np.minimum(np.maximum(v, -limits.max_speed), limits.max_speed)           # np.clip's numbers
 
 
 def steering_acceleration(state: np.ndarray, goal: np.ndarray, centres: np.ndarray, radii: np.ndarray,
@@ -131,7 +131,7 @@ def steering_acceleration(state: np.ndarray, goal: np.ndarray, centres: np.ndarr
     ``max_acceleration`` (the decoupled x/y control of Eq 6.8)."""
     v_d = desired_velocity(state, goal, centres, radii, limits)
     a = (v_d - state[:, 2:]) / limits.response_time
-    return np.clip(a, -limits.max_acceleration, limits.max_acceleration)
+    return np.minimum(np.maximum(a, -limits.max_acceleration), limits.max_acceleration)
 
 
 class Targets:
