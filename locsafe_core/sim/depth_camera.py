@@ -190,10 +190,11 @@ class DepthCamera:
             k = int(keep.sum(axis=1).max(initial=0))
             if k:
                 order = np.argsort(~keep, axis=1, kind="stable")[:, :k]
-                oc = np.take_along_axis(oc, order[..., None], axis=1)
+                rows = np.arange(n)[:, None]                           # gathers by plain indexing
+                oc = oc[rows, order]
                 # a culled sphere in the padding gets an r^2 no ray can reach
-                r2 = np.where(np.take_along_axis(keep, order, axis=1), np.take_along_axis(r * r, order, axis=1), -1e30)
-                cterm = np.take_along_axis(oc2, order, axis=1) - r2    # |c - o|^2 - r^2, (N, k)
+                r2 = np.where(keep[rows, order], (r * r)[rows, order], -1e30)
+                cterm = oc2[rows, order] - r2                          # |c - o|^2 - r^2, (N, k)
                 # spheres on axis 1, pixels last: numpy reduces over a short last axis slowly
                 b = oc @ self._rays.T                                  # (N, k, P)
                 root = b * b                                           # the discriminant, in place
@@ -204,13 +205,13 @@ class DepthCamera:
                 np.copyto(num, np.inf, where=miss | (num < 0))         # a miss, or behind the camera
                 nearest = np.argmin(num, axis=1) if want_index else None
                 t = (np.min(num, axis=1) if nearest is None
-                     else np.take_along_axis(num, nearest[:, None, :], axis=1)[:, 0]) / self._ray_norm2
+                     else num[rows, nearest, np.arange(num.shape[2])]) / self._ray_norm2
                 inside = np.any(cterm < 0, axis=1)                     # a camera inside a sphere sees nothing
                 t = np.where(inside[:, None], 0.0, t)
                 closer = t < best
                 best = np.where(closer, t, best)
                 if want_index:
-                    index = np.where(closer, np.take_along_axis(order, nearest, axis=1), -1)
+                    index = np.where(closer, order[rows, nearest], -1)
         return best, index, dirs
 
     def depth(self, origins: np.ndarray, rotations: np.ndarray, centres: np.ndarray, radii: np.ndarray,
