@@ -199,10 +199,10 @@ class DepthCamera:
                 b = oc @ self._rays.T                                  # (N, k, P)
                 root = b * b                                           # the discriminant, in place
                 root -= cterm[:, :, None] * self._ray_norm2
-                miss = root < 0
-                np.sqrt(np.maximum(root, 0.0, out=root), out=root)
+                hit = root >= 0
+                np.sqrt(root, out=root, where=hit)                     # most pairs miss: no root for them
                 num = np.subtract(b, root, out=b)                      # |d|^2 t of the nearer root
-                np.copyto(num, np.inf, where=miss | (num < 0))         # a miss, or behind the camera
+                np.copyto(num, np.inf, where=~hit | (num < 0))         # a miss, or behind the camera
                 nearest = np.argmin(num, axis=1) if want_index else None
                 t = (np.min(num, axis=1) if nearest is None
                      else num[rows, nearest, np.arange(num.shape[2])]) / self._ray_norm2
