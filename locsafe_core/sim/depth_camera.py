@@ -154,6 +154,16 @@ class DepthCamera:
         self._rays = spec.rays()                                       # (P, 3), camera frame
         self._ray_norm2 = np.sum(self._rays * self._rays, axis=1)      # |d|^2, frame independent
 
+    def _in_view(self, oc: np.ndarray, r: np.ndarray, max_range: float) -> np.ndarray:
+        """The spheres ``(N, M)`` that can be in view, of camera-frame centres ``oc`` ``(N, M, 3)``:
+        touching the frustum's four side planes and nearer than ``max_range`` in z-depth (no point
+        of a sphere is nearer than ``z_c - r``)."""
+        h, v = 0.5 * self.spec.alpha, 0.5 * self.spec.beta
+        x, y, z = oc[..., 0], oc[..., 1], oc[..., 2]
+        side_h, side_v = math.cos(h), math.cos(v)
+        return ((z * math.sin(h) - np.abs(x) * side_h >= -r) & (z * math.sin(v) - np.abs(y) * side_v >= -r)
+                & (z - r < max_range))
+
     def _hits(self, origins: np.ndarray, rotations: np.ndarray, centres: np.ndarray,
               radii: np.ndarray, ground_z: float, max_range: float, want_index: bool = False):
         """Depth ``(N, P)`` (inf where nothing is hit), the index of the sphere hit ``(N, P)``
@@ -180,13 +190,7 @@ class DepthCamera:
         if c.shape[1]:
             oc = (c - o[:, None, :]) @ rot                             # (N, M, 3) centres, camera frame
             oc2 = np.sum(oc * oc, axis=-1)
-            # keep the spheres that can be in view: touching the frustum's four side planes and
-            # nearer than max_range in z-depth (no point of a sphere is nearer than z_c - r)
-            h, v = 0.5 * self.spec.alpha, 0.5 * self.spec.beta
-            x, y, z = oc[..., 0], oc[..., 1], oc[..., 2]
-            side_h, side_v = math.cos(h), math.cos(v)
-            keep = ((z * math.sin(h) - np.abs(x) * side_h >= -r) & (z * math.sin(v) - np.abs(y) * side_v >= -r)
-                    & (z - r < max_range))
+            keep = self._in_view(oc, r, max_range)
             k = int(keep.sum(axis=1).max(initial=0))
             if k:
                 order = np.argsort(~keep, axis=1, kind="stable")[:, :k]
@@ -220,7 +224,9 @@ class DepthCamera:
 
         Cast :data:`CHUNK` cameras at a time: each chunk pads its spheres to its own largest visible
         count, and a chunk's arrays stay in cache (ours, measured: 4 cameras a chunk ran three
-        times faster than 64 at once and than one at a time)."""
+        times faster than 64 at once and than one at a time). The cameras are chunked in the order
+        of their visible counts, so that little padding is cast (an image does not depend on its
+        chunk)."""
         o = np.asarray(origins, dtype=float).reshape(-1, 3)
         rot = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
         c, r = np.asarray(centres, dtype=float), np.asarray(radii, dtype=float)
@@ -231,8 +237,13 @@ class DepthCamera:
             raise ValueError(f"origins (N, 3), rotations (N, 3, 3), centres (N, M, 3) and radii (N, M) must "
                              f"agree, got {o.shape}, {rot.shape}, {c.shape}, {r.shape}")
         out = np.empty((len(o), s.height * s.width), dtype=np.float32)
+        if len(o) > CHUNK and c.shape[1]:
+            visible = self._in_view((c - o[:, None, :]) @ rot, r, s.max_range).sum(axis=1)
+            cameras = np.argsort(visible, kind="stable")
+        else:
+            cameras = np.arange(len(o))
         for i in range(0, len(o), CHUNK):
-            j = slice(i, i + CHUNK)
+            j = cameras[i:i + CHUNK]
             best, _, _ = self._hits(o[j], rot[j], c[j], r[j], ground_z, s.max_range)
             out[j] = np.minimum(best, s.max_range)
         return out.reshape(-1, s.height, s.width)
