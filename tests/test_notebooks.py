@@ -22,10 +22,9 @@ NOTEBOOK_TIMEOUT_S = 600
 
 #: Registry ids of chapters that have notebooks but are not produced yet.
 PENDING: dict[str, str] = {
-    # Chapter 4a (outdoor, FastSLAM) stands; 4b (indoor lidar navigation) is to come.
-    **{i: "Chapter 4b (indoor lidar navigation)" for i in (
-        "fig4.3", "fig4.4", "fig4.13", "fig4.14", "fig4.15", "fig4.16", "fig4.17",
-        "fig4.18", "fig4.19", "fig4.20", "fig4.21", "fig4.22")},
+    # Chapter 4a (outdoor, FastSLAM) and 4b's task page stand; 4b's agents are to come.
+    **{i: "Chapter 4b (indoor lidar navigation: the agents)" for i in (
+        "fig4.4", "fig4.13", "fig4.16", "fig4.17", "fig4.18", "fig4.19", "fig4.20", "fig4.21", "fig4.22")},
     # Chapter 6a (the task and the state-based teacher) stands; 6b (the vision student) is to come.
     **{i: "Chapter 6b (vision-based student, teacher-student PPO)" for i in (
         "fig6.2", "fig6.4", "fig6.8", "table6.2", "fig6.13", "fig6.14", "fig6.15", "fig6.16", "fig6.17",

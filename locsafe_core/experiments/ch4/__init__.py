@@ -16,5 +16,7 @@ The indoor Lidar task (Sections 4.2.2, 4.3.2):
 - :mod:`.indoor_agents`: agents P, B and M (Fig 4.13's LSTM DQN with and
   without ``r_lost``, and P without its LSTM), as registered experiments;
 - :mod:`.indoor_evaluation`: the held-out tasks, the pose and protocol
-  settings they are scored in, rate tables.
+  settings they are scored in, rate tables;
+- :mod:`.indoor_figures`: the buildings, the scripted drives that calibrate
+  the ``det C`` threshold, and the task page's figures.
 """
