@@ -80,7 +80,7 @@ def generate_world(seed: int | np.random.Generator, count: int = 20, radius: tup
         raise ValueError(f"extent must be (x0, x1, y0, y1) with x1 > x0 and y1 > y0, got {extent!r}")
     if not (math.isfinite(clearance) and clearance >= 0):
         raise ValueError(f"clearance must be a finite number >= 0, got {clearance!r}")
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.Generator(np.random.PCG64(seed))  # default_rng's
     points = np.asarray(keep_clear, dtype=float)
     points = np.zeros((0, 2)) if points.size == 0 else np.atleast_2d(points)[:, :2]
     centres, radii = np.zeros((0, 2)), np.zeros(0)
