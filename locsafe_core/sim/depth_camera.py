@@ -203,10 +203,12 @@ class DepthCamera:
                 b = oc @ self._rays.T                                  # (N, k, P)
                 root = b * b                                           # the discriminant, in place
                 root -= cterm[:, :, None] * self._ray_norm2
-                hit = root >= 0
-                np.sqrt(root, out=root, where=hit)                     # most pairs miss: no root for them
-                num = np.subtract(b, root, out=b)                      # |d|^2 t of the nearer root
-                np.copyto(num, np.inf, where=~hit | (num < 0))         # a miss, or behind the camera
+                # most pairs miss: the nearer root only for the pairs that meet, inf for the rest
+                meet = np.flatnonzero(root >= 0)
+                near = b.ravel()[meet] - np.sqrt(root.ravel()[meet])  # |d|^2 t of the nearer root
+                ahead = near >= 0                                      # not behind the camera
+                num = np.full(b.shape, np.inf)
+                num.ravel()[meet[ahead]] = near[ahead]
                 nearest = np.argmin(num, axis=1) if want_index else None
                 t = (np.min(num, axis=1) if nearest is None
                      else num[rows, nearest, np.arange(num.shape[2])]) / self._ray_norm2
