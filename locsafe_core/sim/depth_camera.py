@@ -153,6 +153,15 @@ class DepthCamera:
         self.spec = spec
         self._rays = spec.rays()                                       # (P, 3), camera frame
         self._ray_norm2 = np.sum(self._rays * self._rays, axis=1)      # |d|^2, frame independent
+        self._scratch: list[np.ndarray] = [np.empty(0), np.empty(0)]
+
+    def _buffer(self, slot: int, shape: tuple[int, ...]) -> np.ndarray:
+        """A reused C-contiguous float array of ``shape`` (its values left over): fresh arrays of a
+        chunk's (N, k, P) size cost the allocator more than the arithmetic on them (ours, measured)."""
+        size = math.prod(shape)
+        if self._scratch[slot].size < size:
+            self._scratch[slot] = np.empty(size)
+        return self._scratch[slot][:size].reshape(shape)
 
     def _in_view(self, oc: np.ndarray, r: np.ndarray, max_range: float) -> np.ndarray:
         """The spheres ``(N, M)`` that can be in view, of camera-frame centres ``oc`` ``(N, M, 3)``:
@@ -201,13 +210,15 @@ class DepthCamera:
                 cterm = oc2[rows, order] - r2                          # |c - o|^2 - r^2, (N, k)
                 # spheres on axis 1, pixels last: numpy reduces over a short last axis slowly
                 b = oc @ self._rays.T                                  # (N, k, P)
-                root = b * b                                           # the discriminant, in place
-                root -= cterm[:, :, None] * self._ray_norm2
+                root = np.multiply(b, b, out=self._buffer(0, b.shape))  # the discriminant
+                np.subtract(root, np.multiply(cterm[:, :, None], self._ray_norm2, out=self._buffer(1, b.shape)),
+                            out=root)
                 # most pairs miss: the nearer root only for the pairs that meet, inf for the rest
                 meet = np.flatnonzero(root >= 0)
                 near = b.ravel()[meet] - np.sqrt(root.ravel()[meet])  # |d|^2 t of the nearer root
                 ahead = near >= 0                                      # not behind the camera
-                num = np.full(b.shape, np.inf)
+                num = self._buffer(1, b.shape)
+                num.fill(np.inf)
                 num.ravel()[meet[ahead]] = near[ahead]
                 nearest = np.argmin(num, axis=1) if want_index else None
                 t = (np.min(num, axis=1) if nearest is None
