@@ -154,6 +154,7 @@ class DepthCamera:
         self._rays = spec.rays()                                       # (P, 3), camera frame
         self._ray_norm2 = np.sum(self._rays * self._rays, axis=1)      # |d|^2, frame independent
         self._scratch: list[np.ndarray] = [np.empty(0), np.empty(0)]
+        self._metres = np.empty(0, dtype=np.float32)                   # depth_uint8's float images
 
     def _buffer(self, slot: int, shape: tuple[int, ...]) -> np.ndarray:
         """A reused C-contiguous float array of ``shape`` (its values left over): fresh arrays of a
@@ -232,14 +233,14 @@ class DepthCamera:
         return best, index, dirs
 
     def depth(self, origins: np.ndarray, rotations: np.ndarray, centres: np.ndarray, radii: np.ndarray,
-              ground_z: float = GROUND_Z) -> np.ndarray:
+              ground_z: float = GROUND_Z, out: np.ndarray | None = None) -> np.ndarray:
         """Depth images ``(N, H, W)`` float32 (m), clipped to ``max_range`` (misses read ``max_range``).
 
         Cast :data:`CHUNK` cameras at a time: each chunk pads its spheres to its own largest visible
         count, and a chunk's arrays stay in cache (ours, measured: 4 cameras a chunk ran three
         times faster than 64 at once and than one at a time). The cameras are chunked in the order
         of their visible counts, so that little padding is cast (an image does not depend on its
-        chunk)."""
+        chunk). ``out``, a C-contiguous float32 array of N images, receives them when given."""
         o = np.asarray(origins, dtype=float).reshape(-1, 3)
         rot = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
         c, r = np.asarray(centres, dtype=float), np.asarray(radii, dtype=float)
@@ -249,7 +250,13 @@ class DepthCamera:
         if len(rot) != len(o) or c.ndim != 3 or c.shape[0] != len(o):
             raise ValueError(f"origins (N, 3), rotations (N, 3, 3), centres (N, M, 3) and radii (N, M) must "
                              f"agree, got {o.shape}, {rot.shape}, {c.shape}, {r.shape}")
-        out = np.empty((len(o), s.height * s.width), dtype=np.float32)
+        shape = (len(o), s.height * s.width)
+        if out is None:
+            out = np.empty(shape, dtype=np.float32)
+        elif out.dtype != np.float32 or out.size != math.prod(shape) or not out.flags.c_contiguous:
+            raise ValueError(f"out must be C-contiguous float32 with {len(o)} images of {s.height} x {s.width}, "
+                             f"got {out.dtype} {out.shape}")
+        out = out.reshape(shape)
         if len(o) > CHUNK and c.shape[1]:
             visible = self._in_view((c - o[:, None, :]) @ rot, r, s.max_range).sum(axis=1)
             cameras = np.argsort(visible, kind="stable")
@@ -264,8 +271,13 @@ class DepthCamera:
     def depth_uint8(self, origins: np.ndarray, rotations: np.ndarray, centres: np.ndarray, radii: np.ndarray,
                     ground_z: float = GROUND_Z) -> np.ndarray:
         """:meth:`depth` scaled to ``0..255`` (255 at ``max_range``), uint8 ``(N, H, W)``."""
-        d = self.depth(origins, rotations, centres, radii, ground_z)
-        return np.rint(d * (255.0 / self.spec.max_range)).astype(np.uint8)
+        n = len(np.asarray(origins).reshape(-1, 3))
+        size = n * self.spec.height * self.spec.width
+        if self._metres.size < size:                                   # reused: fresh ones cost more
+            self._metres = np.empty(size, dtype=np.float32)
+        d = self.depth(origins, rotations, centres, radii, ground_z, out=self._metres[:size])
+        np.multiply(d, 255.0 / self.spec.max_range, out=d)
+        return np.rint(d, out=d).astype(np.uint8)
 
     def colour(self, origin: np.ndarray, rotation: np.ndarray, centres: np.ndarray, radii: np.ndarray,
                target: np.ndarray | None = None, target_radius: float = 0.3,
