@@ -56,7 +56,7 @@ TARGET_RGB = np.array([40.0, 90.0, 200.0])
 GROUND_RGB = (np.array([120.0, 140.0, 110.0]), np.array([150.0, 170.0, 135.0]))
 SKY_RGB = (np.array([225.0, 235.0, 250.0]), np.array([150.0, 190.0, 235.0]))
 #: Cameras cast together by :meth:`DepthCamera.depth` (ours, measured).
-CHUNK = 4
+CHUNK = 8
 #: Direction the colour view's light comes from (world frame, unit), ours.
 LIGHT = np.array([0.3, 0.2, 0.93]) / np.linalg.norm([0.3, 0.2, 0.93])
 
@@ -153,7 +153,7 @@ class DepthCamera:
         self.spec = spec
         self._rays = spec.rays()                                       # (P, 3), camera frame
         self._ray_norm2 = np.sum(self._rays * self._rays, axis=1)      # |d|^2, frame independent
-        self._scratch: list[np.ndarray] = [np.empty(0), np.empty(0)]
+        self._scratch: list[np.ndarray] = [np.empty(0), np.empty(0), np.empty(0)]
         self._metres = np.empty(0, dtype=np.float32)                   # depth_uint8's float images
 
     def _buffer(self, slot: int, shape: tuple[int, ...]) -> np.ndarray:
@@ -210,15 +210,16 @@ class DepthCamera:
                 r2 = np.where(keep[rows, order], (r * r)[rows, order], -1e30)
                 cterm = oc2[rows, order] - r2                          # |c - o|^2 - r^2, (N, k)
                 # spheres on axis 1, pixels last: numpy reduces over a short last axis slowly
-                b = oc @ self._rays.T                                  # (N, k, P)
-                root = np.multiply(b, b, out=self._buffer(0, b.shape))  # the discriminant
-                np.subtract(root, np.multiply(cterm[:, :, None], self._ray_norm2, out=self._buffer(1, b.shape)),
+                pairs = (n, k, len(self._rays))
+                b = np.matmul(oc, self._rays.T, out=self._buffer(2, pairs))  # (N, k, P)
+                root = np.multiply(b, b, out=self._buffer(0, pairs))   # the discriminant
+                np.subtract(root, np.multiply(cterm[:, :, None], self._ray_norm2, out=self._buffer(1, pairs)),
                             out=root)
                 # most pairs miss: the nearer root only for the pairs that meet, inf for the rest
                 meet = np.flatnonzero(root >= 0)
                 near = b.ravel()[meet] - np.sqrt(root.ravel()[meet])  # |d|^2 t of the nearer root
                 ahead = near >= 0                                      # not behind the camera
-                num = self._buffer(1, b.shape)
+                num = self._buffer(1, pairs)
                 num.fill(np.inf)
                 num.ravel()[meet[ahead]] = near[ahead]
                 nearest = np.argmin(num, axis=1) if want_index else None
@@ -237,8 +238,8 @@ class DepthCamera:
         """Depth images ``(N, H, W)`` float32 (m), clipped to ``max_range`` (misses read ``max_range``).
 
         Cast :data:`CHUNK` cameras at a time: each chunk pads its spheres to its own largest visible
-        count, and a chunk's arrays stay in cache (ours, measured: 4 cameras a chunk ran three
-        times faster than 64 at once and than one at a time). The cameras are chunked in the order
+        count, and a chunk's arrays stay in cache (ours, measured: 8 cameras a chunk, in reused
+        buffers, ran faster than 4 or 16 and several times faster than 64 at once or one at a time). The cameras are chunked in the order
         of their visible counts, so that little padding is cast (an image does not depend on its
         chunk). ``out``, a C-contiguous float32 array of N images, receives them when given."""
         o = np.asarray(origins, dtype=float).reshape(-1, 3)
