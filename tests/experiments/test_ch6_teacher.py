@@ -49,3 +49,10 @@ def test_pick_stages_skips_rollouts_without_episodes():
     assert [s.steps for s in teacher.pick_stages(curve, max_steps=750)] == [2, 3, 3]
     with pytest.raises(ValueError, match="no rollout"):
         teacher.pick_stages({"steps": [1], "mean_length": [math.nan], "mean_reward": [math.nan]}, 750)
+
+
+def test_a_hovering_tracker_is_left_behind_within_a_few_seconds():
+    config = TrackingEnv().config
+    episodes = evaluation.fly(evaluation.Hover(), config, 8)
+    assert set(episodes.outcomes) == {"distance"}
+    assert np.all(episodes.lengths < 0.4 * config.max_steps) and np.all(episodes.returns < -10.0 + 1e-9)

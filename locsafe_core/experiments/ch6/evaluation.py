@@ -48,6 +48,16 @@ class Episodes:
                 "returns": [float(r) for r in self.returns]}
 
 
+class Hover:
+    """The tracker that never moves: every action ``a = 0`` (hover thrust, zero body rates). The
+    yardstick a trained agent must beat: a hovering tracker keeps the target in view while it
+    drives straight away, and is left outside the distance band within a couple of seconds."""
+
+    def predict(self, observation: Any, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        n = len(observation["state"]) if isinstance(observation, dict) else len(observation)
+        return np.zeros((n, 4), dtype=np.float32), None
+
+
 def fly(policy: Any, config: TrackingConfig, n_tasks: int, *, seed_base: int = TASK_SEED_BASE,
         deterministic: bool = True) -> Episodes:
     """``policy`` on ``n_tasks`` held-out tasks of ``config`` (module docstring)."""
