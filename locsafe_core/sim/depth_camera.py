@@ -202,6 +202,9 @@ class DepthCamera:
             oc2 = np.sum(oc * oc, axis=-1)
             keep = self._in_view(oc, r, max_range)
             k = int(keep.sum(axis=1).max(initial=0))
+            # BLAS forms a one-row product otherwise than a taller one (in the last bit): pad a lone
+            # visible sphere with a culled one, so that an image does not depend on its chunk
+            k = 2 if k == 1 and c.shape[1] > 1 else k
             if k:
                 order = np.argsort(~keep, axis=1, kind="stable")[:, :k]
                 rows = np.arange(n)[:, None]                           # gathers by plain indexing
