@@ -192,7 +192,9 @@ class DepthCamera:
         n = len(o)
         dirs = self._rays @ np.swapaxes(rot, 1, 2) if want_index else None   # (N, P, 3) world frame
         best = np.full((n, len(self._rays)), np.inf)
-        dz = rot[:, 2, :] @ self._rays.T                               # (N, P) world z of the rays
+        # (N, P) world z of the rays; a lone camera's row is doubled, as BLAS forms a one-row
+        # product otherwise than a taller one (in the last bit) and an image must not depend on its chunk
+        dz = rot[:, 2, :] @ self._rays.T if n != 1 else (rot[[0, 0], 2, :] @ self._rays.T)[:1]
         with np.errstate(divide="ignore", invalid="ignore"):
             ground = (ground_z - o[:, 2:3]) / dz
         best = np.where((dz < 0) & (o[:, 2:3] > ground_z), ground, best)
@@ -242,9 +244,10 @@ class DepthCamera:
 
         Cast :data:`CHUNK` cameras at a time: each chunk pads its spheres to its own largest visible
         count, and a chunk's arrays stay in cache (ours, measured: 8 cameras a chunk, in reused
-        buffers, ran faster than 4 or 16 and several times faster than 64 at once or one at a time). The cameras are chunked in the order
-        of their visible counts, so that little padding is cast (an image does not depend on its
-        chunk). ``out``, a C-contiguous float32 array of N images, receives them when given."""
+        buffers, ran faster than 4 or 16 and several times faster than 64 at once or one at a
+        time). The cameras are chunked in the order of their visible counts, so that little
+        padding is cast (an image does not depend on its chunk). ``out``, a C-contiguous float32
+        array of N images, receives them when given."""
         o = np.asarray(origins, dtype=float).reshape(-1, 3)
         rot = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
         c, r = np.asarray(centres, dtype=float), np.asarray(radii, dtype=float)
