@@ -312,6 +312,29 @@ def train_or_load_many(
     return results
 
 
+def committed_artifacts(experiments: "Sequence[Experiment]") -> list[Path]:
+    """The committed ``paper`` artifacts of ``experiments`` (the directories under
+    ``results/paper/<name>/`` that hold a manifest), sorted. Read from the repository itself,
+    whatever :func:`~locsafe_core.paths.paper_dir` points at, so tests see what is committed."""
+    root = paths.RESULTS_DIR / "paper"
+    return sorted(p for e in experiments for p in (root / e.name).glob("*") if (p / "manifest.json").is_file())
+
+
+def committed_config(experiments: "Sequence[Experiment]", path: Path) -> Any:
+    """The ``paper`` config that the code asks for now for the committed artifact at ``path``
+    (its experiment and seed read from its provenance); ``StaleArtifactError`` naming the path
+    when the artifact was trained with another config (its directory name is the config hash)."""
+    prov = json.loads((Path(path) / "provenance.json").read_text())
+    by_name = {e.name: e for e in experiments}
+    if prov.get("experiment") not in by_name:
+        raise ValueError(f"{path}: experiment {prov.get('experiment')!r} is not among {sorted(by_name)}")
+    experiment = by_name[prov["experiment"]]
+    config = experiment.config("paper", seed=prov["seed"])
+    if Path(path).name != experiment.config_hash(config)[:12]:
+        raise StaleArtifactError(f"{path} is stale: the paper config changed since it was trained")
+    return config
+
+
 #: Training seeds per budget: one at ``smoke`` and ``ci``, three at ``paper`` (for a spread over seeds).
 SEEDS = BudgetTable(smoke=(0,), ci=(0,), paper=(0, 1, 2))
 

@@ -9,39 +9,28 @@ must lie within the evaluation's own binomial error
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from locsafe_core import paths
 from locsafe_core.experiments.ch4 import indoor_agents as ia
 from locsafe_core.experiments.ch4 import indoor_evaluation as ie
 from locsafe_core.experiments.ch4.evaluation import greedy
 from locsafe_core.repro.artifacts import Artifact
+from locsafe_core.repro.experiment import committed_artifacts, committed_config
 from locsafe_core.repro.reevaluation import assert_matches_recorded
 
-PAPER = paths.RESULTS_DIR / "paper"
-EXPERIMENTS = {e.name: e for e in ia.EXPERIMENTS.values()}
-ARTIFACTS = sorted(p for name in EXPERIMENTS
-                   for p in (PAPER / name).glob("*") if (p / "manifest.json").is_file())
-
-
-def _config(art: Artifact):
-    return EXPERIMENTS[art.provenance["experiment"]].config("paper", seed=art.provenance["seed"])
+EXPERIMENTS = tuple(ia.EXPERIMENTS.values())
+ARTIFACTS = committed_artifacts(EXPERIMENTS)
 
 
 def test_committed_artifacts_are_current():
     for path in ARTIFACTS:
-        prov = json.loads((path / "provenance.json").read_text())
-        exp = EXPERIMENTS[prov["experiment"]]
-        assert path.name == exp.config_hash(exp.config("paper", seed=prov["seed"]))[:12], \
-            f"{path} is stale: the paper config changed since it was trained"
+        committed_config(EXPERIMENTS, path)   # raises, naming the path, when stale
 
 
 @pytest.mark.parametrize("path", ARTIFACTS, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_reevaluation_reproduces_recorded_held_out_results(path):
     art = Artifact.load(path)
-    cfg = _config(art)
+    cfg = committed_config(EXPERIMENTS, path)
     assert art.metrics["test_seed_base"] == ie.TEST_SEED_BASE and art.metrics["pair_seed"] == ie.PAIR_SEED
     network = ia.load_network(art.state["q_network"], cfg.hidden)
     for name, recorded in art.metrics["held_out"].items():

@@ -8,35 +8,23 @@ another machine it must lie within the evaluation's own binomial error
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from locsafe_core import paths
 from locsafe_core.experiments.ch4 import agents, evaluation, imitation, tasks, training
 from locsafe_core.repro.artifacts import Artifact
+from locsafe_core.repro.experiment import committed_artifacts, committed_config
 from locsafe_core.repro.reevaluation import assert_matches_recorded
 
-PAPER = paths.RESULTS_DIR / "paper"
 #: The committed Chapter 4a experiments: the DQN agents and the oracle's students.
-EXPERIMENTS = {e.name: e for e in (agents.AGENT_A, agents.AGENT_C, agents.AGENT_C_SEARCH,
-                                   agents.AGENT_C_ROUTE, agents.AGENT_C_STEADY, imitation.STUDENT,
-                                   imitation.MEMORY_STUDENT)}
-ARTIFACTS = sorted(p for name in EXPERIMENTS
-                   for p in (PAPER / name).glob("*") if (p / "manifest.json").is_file())
-
-
-def _paper_config(art: Artifact):
-    return EXPERIMENTS[art.provenance["experiment"]].config("paper", seed=art.provenance["seed"])
+EXPERIMENTS = (agents.AGENT_A, agents.AGENT_C, agents.AGENT_C_SEARCH, agents.AGENT_C_ROUTE, agents.AGENT_C_STEADY,
+               imitation.STUDENT, imitation.MEMORY_STUDENT)
+ARTIFACTS = committed_artifacts(EXPERIMENTS)
 
 
 def test_committed_artifacts_are_current():
     """Every committed agent matches the config the code would ask for now."""
     for path in ARTIFACTS:
-        prov = json.loads((path / "provenance.json").read_text())
-        exp = EXPERIMENTS[prov["experiment"]]
-        digest = exp.config_hash(exp.config("paper", seed=prov["seed"]))
-        assert path.name == digest[:12], f"{path} is stale: the paper config changed since it was trained"
+        committed_config(EXPERIMENTS, path)   # raises, naming the path, when stale
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +35,7 @@ def live_evaluations(tmp_path_factory):
     jobs = []
     for path in ARTIFACTS:
         art = Artifact.load(path)
-        cfg = _paper_config(art)  # the task it was scored on: its agent's, thesis protocol
+        cfg = committed_config(EXPERIMENTS, path)  # the task it was scored on: its agent's, thesis protocol
         assert art.metrics["test_seed_base"] == tasks.TEST_SEED_BASE
         network = training.load_network(art.state, cfg.hidden)
         jobs.append(evaluation.job(evaluation.greedy(network), cfg.env, tasks.test_seeds(art.metrics["eval_tasks"]),

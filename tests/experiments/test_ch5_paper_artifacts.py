@@ -9,32 +9,21 @@ and the mean VO RMSE within three standard errors of the recorded one.
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from locsafe_core import paths
 from locsafe_core.experiments.ch5 import evaluation as ev
 from locsafe_core.experiments.ch5 import gt_state, vo_safe
 from locsafe_core.repro.artifacts import Artifact
+from locsafe_core.repro.experiment import committed_artifacts, committed_config
 from locsafe_core.repro.reevaluation import assert_matches_recorded
 
-PAPER = paths.RESULTS_DIR / "paper"
-EXPERIMENTS = {e.name: e for e in (vo_safe.VO_SAFE, gt_state.GT_STATE)}
-ARTIFACTS = sorted(p for name in EXPERIMENTS
-                   for p in (PAPER / name).glob("*") if (p / "manifest.json").is_file())
-
-
-def _config(art: Artifact):
-    return EXPERIMENTS[art.provenance["experiment"]].config("paper", seed=art.provenance["seed"])
+EXPERIMENTS = (vo_safe.VO_SAFE, gt_state.GT_STATE)
+ARTIFACTS = committed_artifacts(EXPERIMENTS)
 
 
 def test_committed_artifacts_are_current():
     for path in ARTIFACTS:
-        prov = json.loads((path / "provenance.json").read_text())
-        exp = EXPERIMENTS[prov["experiment"]]
-        assert path.name == exp.config_hash(exp.config("paper", seed=prov["seed"]))[:12], \
-            f"{path} is stale: the paper config changed since it was trained"
+        committed_config(EXPERIMENTS, path)   # raises, naming the path, when stale
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +33,7 @@ def live(tmp_path_factory):
     for path in ARTIFACTS:
         art = Artifact.load(path)
         for agent, recorded in art.metrics["held_out"].items():
-            jobs.append(ev.EvalJob(agent, art.provenance["seed"], art.state, _config(art), recorded["tasks"]))
+            jobs.append(ev.EvalJob(agent, art.provenance["seed"], art.state, committed_config(EXPERIMENTS, path), recorded["tasks"]))
             keys.append((path, agent))
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("LOCSAFE_CACHE_DIR", str(tmp_path_factory.mktemp("live-ch5-cache")))

@@ -8,25 +8,19 @@ on another the mean must lie within three standard errors of the recorded one
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from locsafe_core import paths
 from locsafe_core.experiments.ch6 import evaluation, teacher
 from locsafe_core.repro.artifacts import Artifact
+from locsafe_core.repro.experiment import committed_artifacts, committed_config
 from locsafe_core.repro.reevaluation import assert_matches_recorded
 
-PAPER = paths.RESULTS_DIR / "paper" / teacher.TEACHER.name
-ARTIFACTS = sorted(p for p in PAPER.glob("*") if (p / "manifest.json").is_file())
+ARTIFACTS = committed_artifacts([teacher.TEACHER])
 
 
 @pytest.mark.parametrize("path", ARTIFACTS, ids=lambda p: p.name)
 def test_committed_teacher_is_current_and_reevaluates_to_its_recorded_return(path):
-    prov = json.loads((path / "provenance.json").read_text())
-    cfg = teacher.TEACHER.config("paper", seed=prov["seed"])
-    assert path.name == teacher.TEACHER.config_hash(cfg)[:12], \
-        f"{path} is stale: the paper config changed since it was trained"
+    cfg = committed_config([teacher.TEACHER], path)   # raises, naming the path, when stale
     art = Artifact.load(path)
     recorded = art.metrics["held_out"]
     live = evaluation.fly(teacher.load_policy(art.state, cfg), cfg.env, recorded["tasks"])

@@ -10,7 +10,7 @@ import torch
 
 from locsafe_core.repro.artifacts import Artifact, CorruptArtifactError, StaleArtifactError
 from locsafe_core.repro.budgets import Budget, BudgetTable
-from locsafe_core.repro.experiment import ConfigFieldError, Experiment, train_or_load
+from locsafe_core.repro.experiment import ConfigFieldError, Experiment, committed_config, train_or_load
 
 
 @dataclass(frozen=True)
@@ -193,3 +193,17 @@ def test_provenance_records_the_commit_the_run_started_from(monkeypatch):
     monkeypatch.setattr(provenance, "git_commit", lambda: next(commits))
     res = train_or_load(EXP, "smoke", retrain=True)
     assert res.provenance["git"] == {"commit": "at-start", "dirty": False}
+
+
+def test_committed_config_names_a_stale_artifact(tmp_path):
+    config = EXP.config("paper", seed=0)
+    good = tmp_path / EXP.config_hash(config)[:12]
+    stale = tmp_path / "000000000000"
+    for path in (good, stale):
+        path.mkdir()
+        (path / "provenance.json").write_text(json.dumps({"experiment": EXP.name, "seed": 0}))
+    assert committed_config([EXP], good) == config
+    with pytest.raises(StaleArtifactError, match="000000000000 is stale"):
+        committed_config([EXP], stale)
+    with pytest.raises(ValueError, match="'toy' is not among"):
+        committed_config([], good)
