@@ -14,8 +14,12 @@ shared trunk of three convolutions and one fully connected layer
 ``vector_through_fc=False``), the state concatenated after it, then the
 actor's and the critic's own fully connected layers. The thesis gives the
 layer counts only; the sizes (a 256-unit trunk layer, two tanh layers of 128
-for actor and critic) and every PPO number are ours, the PPO settings the
-teacher's (:mod:`.teacher`) so that the two differ in what they observe.
+for actor and critic) and every PPO number are ours: the teacher's
+(:mod:`.teacher`) rollout length, learning rate, discount and GAE lambda, but
+two epochs of minibatches of 1024 per rollout instead of five of 4096, since
+on two CPU cores the convolutions' backward pass, not the depth camera, is
+what a rollout's time goes to (some 2,400 samples a second through an update
+against some 4,000 policy steps a second collected, at 64 envs).
 
 The thesis trains two vision-standard agents (Fig 6.13): with the visibility
 weight ``w = 1`` of Eq 6.10 (:data:`VISION_STANDARD`) and with ``w = 0.1``
@@ -49,7 +53,7 @@ REDUCED_VISIBILITY_WEIGHT = 0.1
 
 
 def _paper_ppo() -> PPOSettings:
-    return PPOSettings(n_steps=256, batch_size=4096, n_epochs=5, learning_rate=3e-4, gamma=0.99,
+    return PPOSettings(n_steps=256, batch_size=1024, n_epochs=2, learning_rate=3e-4, gamma=0.99,
                        gae_lambda=0.95, ent_coef=0.0)
 
 
@@ -58,7 +62,7 @@ class VisionConfig:
     """One vision-standard PPO run (every number ours, see the module docstring)."""
 
     seed: int = 0
-    total_steps: int = 10_000_000     # policy steps at 50 Hz (the thesis used 5e7)
+    total_steps: int = 10_000_000     # policy steps at 50 Hz, ours (Table 6.2's last stage is at 2e6)
     n_envs: int = 64
     env: TrackingConfig = STUDENT_ENV
     ppo: PPOSettings = field(default_factory=_paper_ppo)
@@ -72,7 +76,7 @@ class VisionConfig:
             raise ValueError(f"a vision agent trains on observation 'student', got {self.env.observation!r}")
 
 
-#: Smoke and ci budgets: the smoke teacher's short episodes; ci sized to some 40 s on two cores.
+#: Smoke and ci budgets: the smoke teacher's short episodes; ci some 20 s a run on two cores.
 SMOKE_ENV = replace(STUDENT_ENV, max_time=2.0)
 VISION_BUDGETS = BudgetTable(
     smoke=VisionConfig(total_steps=1_024, n_envs=8, env=SMOKE_ENV,
