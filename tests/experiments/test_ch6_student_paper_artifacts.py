@@ -13,17 +13,16 @@ import json
 
 import pytest
 
-from locsafe_core import paths
 from locsafe_core.experiments.ch6 import evaluation, student, vision_standard
 from locsafe_core.repro.artifacts import Artifact
+from locsafe_core.repro.experiment import committed_artifacts
 from locsafe_core.repro.reevaluation import assert_matches_recorded
 
 EXPERIMENTS = {e.name: (e, load) for e, load in
                ((vision_standard.VISION_STANDARD, vision_standard.load_policy),
                 (vision_standard.VISION_STANDARD_W01, vision_standard.load_policy),
                 (student.STUDENT, student.load_policy))}
-ARTIFACTS = sorted((name, p) for name in EXPERIMENTS
-                   for p in (paths.RESULTS_DIR / "paper" / name).glob("*") if (p / "manifest.json").is_file())
+ARTIFACTS = [(name, p) for name, (e, _) in EXPERIMENTS.items() for p in committed_artifacts([e])]
 
 
 @pytest.mark.parametrize("name,path", ARTIFACTS, ids=lambda x: x if isinstance(x, str) else x.name)
@@ -32,7 +31,7 @@ def test_committed_agent_is_current_and_reevaluates_to_its_recorded_return(name,
     prov = json.loads((path / "provenance.json").read_text())
     art = Artifact.load(path)
     overrides = {"seed": prov["seed"]}
-    if name == student.STUDENT.name:
+    if name == student.STUDENT.name:   # a student's config also names the teacher run it was taught by
         overrides |= student.with_teacher_seed("paper", art.metrics["teacher"]["seed"])
     cfg = experiment.config("paper", **overrides)
     assert path.name == experiment.config_hash(cfg)[:12], \
