@@ -18,18 +18,24 @@ then it tracks.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
 import numpy as np
 
+from ...control.pursuit import PursuitTracker
 from ...envs.tracking import TrackingConfig, TrackingEnv, TrackingVecEnv
 from ...repro.artifacts import Artifact
-from ...repro.budgets import BudgetTable
+from ...rl import behaviour_cloning
+from ...repro.budgets import Budget, BudgetTable
 from ...repro.experiment import Experiment, TrainContext, train_seeds
 from ...runtime import configure_torch, seed_everything
 from . import evaluation
 from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, policy_weights, rebuild_policy, run_ppo
+
+
+#: How a teacher's PPO starts: from random weights (the thesis) or from a clone of the pursuit tracker (ours).
+WARM_STARTS = ("none", "pursuit")
 
 
 @dataclass(frozen=True)
@@ -46,6 +52,15 @@ class TeacherConfig:
     hidden: tuple[int, ...] = (128, 128)
     log_std_init: float = -1.0
     checkpoint_every: int = 20        # rollouts between checkpoints
+    warm_start: str = "none"          # "pursuit": clone :class:`PursuitTracker` first (ours, :data:`TEACHER_PURSUIT`)
+    demo_steps: int = 2_000           # per env, flown by the pursuit tracker for the clone
+    demo_noise: float = 0.37          # std of the noise added to its executed actions
+    clone_epochs: int = 40
+    clone_learning_rate: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if self.warm_start not in WARM_STARTS:
+            raise ValueError(f"TeacherConfig.warm_start must be one of {WARM_STARTS}, got {self.warm_start!r}")
 
 
 TEACHER_BUDGETS = BudgetTable(
@@ -61,11 +76,23 @@ def policy_kwargs(cfg: TeacherConfig) -> dict[str, Any]:
     return mlp_policy_kwargs(cfg.hidden, cfg.log_std_init)
 
 
-def make_model(cfg: TeacherConfig, venv):
+def make_model(cfg: TeacherConfig, venv, budget: "Budget | str" = Budget.SMOKE):
+    """A fresh PPO model; with ``warm_start="pursuit"`` its actor and critic first cloned from
+    the pursuit tracker (:mod:`locsafe_core.rl.behaviour_cloning`), and the clone's held-out
+    flight kept on the model as ``warm_start_held_out`` (saved with its checkpoints)."""
     from stable_baselines3 import PPO
 
-    return PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs(cfg),
-               **cfg.ppo.kwargs())
+    model = PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs(cfg),
+                **cfg.ppo.kwargs())
+    if cfg.warm_start == "pursuit":
+        demos = behaviour_cloning.expert_rollouts(PursuitTracker(cfg.env.body_rate_limit), venv, cfg.demo_steps,
+                                                  noise_std=cfg.demo_noise, gamma=cfg.ppo.gamma,
+                                                  rng=np.random.default_rng(cfg.seed))
+        model.clone_losses = behaviour_cloning.clone(model.policy, demos, epochs=cfg.clone_epochs,
+                                                     batch_size=1024, learning_rate=cfg.clone_learning_rate,
+                                                     seed=cfg.seed)
+        model.warm_start_held_out = evaluation.held_out(model.policy, cfg.env, budget)
+    return model
 
 
 def train(cfg: TeacherConfig, ctx: TrainContext) -> Artifact:
@@ -77,18 +104,45 @@ def train(cfg: TeacherConfig, ctx: TrainContext) -> Artifact:
         raise ValueError(f"the teacher trains on observation 'teacher', got {cfg.env.observation!r}")
     venv = TrackingVecEnv(cfg.n_envs, cfg.env)
     venv.seed(cfg.seed)
-    model, curve, resumed = run_ppo(lambda v: make_model(cfg, v), venv, cfg.total_steps,
+    model, curve, resumed = run_ppo(lambda v: make_model(cfg, v, ctx.budget), venv, cfg.total_steps,
                                     checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
                                     progress=ctx.progress, desc=f"teacher PPO (seed {cfg.seed})")
     state = {"policy": policy_weights(model)}
     held_out = evaluation.held_out(model.policy, cfg.env, ctx.budget)
-    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps),
-                                          "held_out": held_out},
-                    provenance={"resumed_from_checkpoint": resumed})
+    metrics = {"curve": curve.to_dict(), "steps": int(model.num_timesteps), "held_out": held_out}
+    if cfg.warm_start != "none":
+        metrics["warm_start"] = {"held_out": getattr(model, "warm_start_held_out", None),
+                                 "clone_losses": list(getattr(model, "clone_losses", []))}
+    return Artifact(state=state, metrics=metrics, provenance={"resumed_from_checkpoint": resumed})
 
 
 TEACHER = Experiment(name="ch6.teacher", configs=TEACHER_BUDGETS, train=train,
                      description="Section 6.2.2: the state-based teacher (standard PPO, MLP)")
+
+#: Ours: the teacher with the visibility weight ``w = 0.1`` that Section 6.3.2 gives its second
+#: vision-standard agent; a tenth of the penalty for a target out of view.
+TEACHER_W01 = Experiment(
+    name="ch6.teacher_w01", train=train,
+    configs=BudgetTable(**{b.value: replace(TEACHER_BUDGETS[b], env=replace(TEACHER_BUDGETS[b].env,
+                                                                           visibility_weight=0.1))
+                           for b in Budget}),
+    description="ours: the state-based teacher with visibility weight w = 0.1")
+
+
+def _pursuit_start(cfg: TeacherConfig) -> TeacherConfig:
+    return replace(cfg, warm_start="pursuit", log_std_init=-2.0,
+                   demo_steps=min(cfg.demo_steps, max(cfg.total_steps // cfg.n_envs // 4, 128)),
+                   ppo=replace(cfg.ppo, learning_rate=1e-4, clip_range=0.1))
+
+
+#: Ours: PPO started from a clone of the hand-written pursuit tracker
+#: (:class:`~locsafe_core.control.pursuit.PursuitTracker`), with a smaller policy noise
+#: (``log_std = -2``), learning rate (1e-4) and clip range (0.1) so that PPO refines the
+#: clone instead of shaking it apart. Not the thesis's method: its teacher learns from scratch.
+TEACHER_PURSUIT = Experiment(
+    name="ch6.teacher_pursuit", train=train,
+    configs=BudgetTable(**{b.value: _pursuit_start(TEACHER_BUDGETS[b]) for b in Budget}),
+    description="ours: the state-based teacher, PPO warm-started from a clone of the pursuit tracker")
 
 
 def load_policy(state: dict[str, Any], cfg: TeacherConfig):
