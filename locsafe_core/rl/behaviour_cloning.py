@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from ..runtime import configure_torch
+
 
 @dataclass(frozen=True)
 class Demonstrations:
@@ -76,6 +78,7 @@ def clone(policy: Any, demos: Demonstrations, *, epochs: int, batch_size: int, l
     ``epochs`` passes (module docstring, step 2). Returns the mean loss of each epoch."""
     if not (isinstance(epochs, (int, np.integer)) and epochs > 0):
         raise ValueError(f"epochs must be a positive integer, got {epochs!r}")
+    configure_torch()
     generator = torch.Generator().manual_seed(seed)
     obs = torch.as_tensor(demos.observations, dtype=torch.float32)
     act = torch.as_tensor(demos.actions, dtype=torch.float32)
