@@ -30,7 +30,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from ..repro import atomic
-from ..runtime import configure_torch, silence_sb3_logger
+from ..repro.artifacts import Artifact
+from ..runtime import configure_torch, seed_everything, silence_sb3_logger
 
 
 @dataclass(frozen=True)
@@ -162,6 +163,34 @@ def run_ppo(make_model: Callable[[VecEnv], PPO], venv: VecEnv, total_steps: int,
         model.learn(total_timesteps=int(total_steps) - done, callback=recorder, reset_num_timesteps=not resumed)
     bar.close()
     return model, curve, resumed
+
+
+def train_artifact(cfg: Any, ctx: Any, make_venv: Callable[[], VecEnv], make_model: Callable[[VecEnv], PPO], *,
+                   desc: str, evaluate: Callable[[PPO, dict[str, Any]], Any], model_class: type[PPO] = PPO,
+                   seed_venv: bool = True,
+                   extra_metrics: Callable[[PPO], dict[str, Any]] | None = None) -> Artifact:
+    """The ``train`` of every stable-baselines3 PPO experiment of Chapters 5 and 6.
+
+    Seeds everything from ``cfg.seed``, builds the batched env (``make_venv()``, then
+    ``venv.seed(cfg.seed)`` unless ``seed_venv`` is false because the env seeds itself), runs
+    :func:`run_ppo` for ``cfg.total_steps`` with ``ctx``'s checkpoints and progress bar
+    (checkpoints every ``cfg.checkpoint_every`` rollouts), closes the env and returns an
+    artifact of the policy weights, with metrics ``curve``, ``steps``, ``held_out =
+    evaluate(model, state)`` and whatever ``extra_metrics(model)`` adds."""
+    configure_torch()
+    seed_everything(cfg.seed)
+    venv = make_venv()
+    if seed_venv:
+        venv.seed(cfg.seed)
+    model, curve, resumed = run_ppo(make_model, venv, cfg.total_steps, checkpoint_dir=ctx.checkpoint_dir,
+                                    checkpoint_every=cfg.checkpoint_every, progress=ctx.progress, desc=desc,
+                                    model_class=model_class)
+    venv.close()
+    state = {"policy": policy_weights(model)}
+    metrics = {"curve": curve.to_dict(), "steps": int(model.num_timesteps), "held_out": evaluate(model, state)}
+    if extra_metrics is not None:
+        metrics.update(extra_metrics(model))
+    return Artifact(state=state, metrics=metrics, provenance={"resumed_from_checkpoint": resumed})
 
 
 def mlp_policy_kwargs(hidden: tuple[int, ...], log_std_init: float) -> dict[str, Any]:

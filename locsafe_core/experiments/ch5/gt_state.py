@@ -26,8 +26,7 @@ from ...envs.drone_state import DroneStateConfig, DroneStateEnv, DroneStateVecEn
 from ...repro.artifacts import Artifact
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
-from ...runtime import configure_torch, seed_everything
-from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, policy_weights, rebuild_policy, run_ppo
+from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, rebuild_policy, train_artifact
 
 
 @dataclass(frozen=True)
@@ -69,20 +68,12 @@ def make_model(cfg: GTStateConfig, venv):
 def train(cfg: GTStateConfig, ctx: TrainContext) -> Artifact:
     """PPO on ``cfg.n_envs`` batched GT-state tasks for ``cfg.total_steps`` policy steps,
     with a learning curve, checkpoints and resume."""
-    configure_torch()
-    seed_everything(cfg.seed)
-    venv = DroneStateVecEnv(cfg.n_envs, cfg.env)
-    venv.seed(cfg.seed)
-    model, curve, resumed = run_ppo(lambda v: make_model(cfg, v), venv, cfg.total_steps,
-                                    checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
-                                    progress=ctx.progress, desc=f"GT-state PPO (seed {cfg.seed})")
-    state = {"policy": policy_weights(model)}
     from .evaluation import held_out_summary
 
-    held_out = held_out_summary(("gt_state_based", "vo_state_based"), state, cfg, ctx.budget)
-    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps),
-                                          "held_out": held_out},
-                    provenance={"resumed_from_checkpoint": resumed})
+    return train_artifact(cfg, ctx, lambda: DroneStateVecEnv(cfg.n_envs, cfg.env), lambda v: make_model(cfg, v),
+                          desc=f"GT-state PPO (seed {cfg.seed})",
+                          evaluate=lambda _, state: held_out_summary(("gt_state_based", "vo_state_based"), state,
+                                                                     cfg, ctx.budget))
 
 
 GT_STATE = Experiment(name="ch5.gt_state", configs=GT_STATE_BUDGETS, train=train,

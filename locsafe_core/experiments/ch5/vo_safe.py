@@ -37,8 +37,7 @@ from ...repro.artifacts import Artifact
 from ...repro.budgets import BudgetTable
 from ...repro.experiment import Experiment, TrainContext
 from ...rl.features import ImageVectorExtractor
-from ...runtime import configure_torch, seed_everything
-from ..sb3_ppo import PPOSettings, policy_weights, rebuild_policy, run_ppo
+from ..sb3_ppo import PPOSettings, rebuild_policy, train_artifact
 
 #: The training task: the env's defaults with a pool of 128 training terrains (ours).
 TRAINING_ENV = DroneNavConfig(terrain_pool=128)
@@ -91,20 +90,11 @@ def make_model(cfg: VOSafeConfig, venv):
 def train(cfg: VOSafeConfig, ctx: TrainContext) -> Artifact:
     """Algorithm 2 at the budget's size: PPO on ``cfg.n_envs`` batched VO-safe tasks for
     ``cfg.total_steps`` moves, with a learning curve, checkpoints and resume."""
-    configure_torch()
-    seed_everything(cfg.seed)
-    venv = DroneNavVecEnv(cfg.n_envs, cfg.env, seed=cfg.seed, threads=cfg.threads)
-    model, curve, resumed = run_ppo(lambda v: make_model(cfg, v), venv, cfg.total_steps,
-                                    checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
-                                    progress=ctx.progress, desc=f"VO-safe PPO (seed {cfg.seed})")
-    venv.close()
-    state = {"policy": policy_weights(model)}
     from .evaluation import held_out_summary
 
-    held_out = held_out_summary(("vo_safe",), state, cfg, ctx.budget)
-    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps),
-                                          "held_out": held_out},
-                    provenance={"resumed_from_checkpoint": resumed})
+    return train_artifact(cfg, ctx, lambda: DroneNavVecEnv(cfg.n_envs, cfg.env, seed=cfg.seed, threads=cfg.threads),
+                          lambda v: make_model(cfg, v), desc=f"VO-safe PPO (seed {cfg.seed})", seed_venv=False,
+                          evaluate=lambda _, state: held_out_summary(("vo_safe",), state, cfg, ctx.budget))
 
 
 VO_SAFE = Experiment(name="ch5.vo_safe", configs=VO_SAFE_BUDGETS, train=train,

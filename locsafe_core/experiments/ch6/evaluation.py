@@ -16,7 +16,7 @@ numbers it recorded (:mod:`locsafe_core.repro.reevaluation`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -44,11 +44,11 @@ from ...repro.artifacts import Artifact
 from ...repro.budgets import Budget, BudgetTable, parse_budget
 from ...repro.experiment import Experiment, TrainContext, TrainedResult, train_or_load
 from ...rl.teacher_student_ppo import BEHAVIOURS, DEFAULT_EPSILON, LinearEpsilon, TeacherStudentPPO
-from ...runtime import configure_torch, seed_everything
+from ...runtime import configure_torch
 from . import evaluation, teacher as teacher_module
-from ..sb3_ppo import PPOSettings, policy_weights, run_ppo
+from ..sb3_ppo import PPOSettings, train_artifact
 from .teacher import TEACHER, TEACHER_BUDGETS, TeacherConfig
-from .vision_standard import VISION_BUDGETS, VisionConfig, _paper_ppo, load_policy as _load_vision_policy
+from .vision_standard import VISION_BUDGETS, VisionConfig, paper_ppo, load_policy as _load_vision_policy
 from .vision_standard import policy_kwargs
 
 #: The importance weights' cap (ours, see the module docstring).
@@ -81,7 +81,7 @@ class StudentConfig:
     total_steps: int = 10_000_000
     n_envs: int = 64
     env: TrackingConfig = VISION_BUDGETS["paper"].env
-    ppo: PPOSettings = field(default_factory=_paper_ppo)
+    ppo: PPOSettings = field(default_factory=paper_ppo)
     fc_size: int = 256
     hidden: tuple[int, ...] = (128, 128)
     log_std_init: float = -1.0
@@ -188,21 +188,14 @@ def train(cfg: StudentConfig, ctx: TrainContext) -> Artifact:
     configure_torch()
     teacher_run = trained_teacher(cfg, ctx.budget)
     teacher_policy = teacher_module.load_policy(teacher_run.state, teacher_run.config)
-    seed_everything(cfg.seed)
-    venv = TeacherStudentVecEnv(cfg.n_envs, cfg.env)
-    venv.seed(cfg.seed)
-    model, curve, resumed = run_ppo(lambda v: make_model(cfg, v, teacher_policy), venv, cfg.total_steps,
-                                    checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
-                                    progress=ctx.progress, desc=f"vision-student PPO (seed {cfg.seed})",
-                                    model_class=StudentPPO)
-    state = {"policy": policy_weights(model)}
-    held_out = evaluation.held_out(model.policy, cfg.env, ctx.budget)
     teacher_id = {"experiment": TEACHER.name, "seed": int(cfg.teacher.seed), "budget": teacher_run.budget.value,
                   "artifact": teacher_run.path.name, "config_hash": TEACHER.config_hash(cfg.teacher)}
-    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps),
-                                          "rollouts": {k: list(v) for k, v in model.rollout_stats.items()},
-                                          "held_out": held_out, "teacher": teacher_id},
-                    provenance={"resumed_from_checkpoint": resumed})
+    return train_artifact(cfg, ctx, lambda: TeacherStudentVecEnv(cfg.n_envs, cfg.env),
+                          lambda v: make_model(cfg, v, teacher_policy), desc=f"vision-student PPO (seed {cfg.seed})",
+                          evaluate=lambda model, _: evaluation.held_out(model.policy, cfg.env, ctx.budget),
+                          model_class=StudentPPO,
+                          extra_metrics=lambda model: {"rollouts": {k: list(v) for k, v in model.rollout_stats.items()},
+                                                       "teacher": teacher_id})
 
 
 STUDENT = Experiment(name="ch6.student", configs=STUDENT_BUDGETS, train=train,

@@ -25,13 +25,13 @@ import numpy as np
 
 from ...control.pursuit import PursuitTracker
 from ...envs.tracking import TrackingConfig, TrackingEnv, TrackingVecEnv
+from ...config_fields import HASHED_ONLY_WHEN_SET
 from ...repro.artifacts import Artifact
 from ...rl import behaviour_cloning
 from ...repro.budgets import Budget, BudgetTable
 from ...repro.experiment import Experiment, TrainContext, train_seeds
-from ...runtime import configure_torch, seed_everything
 from . import evaluation
-from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, policy_weights, rebuild_policy, run_ppo
+from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, rebuild_policy, train_artifact
 
 
 #: How a teacher's PPO starts: from random weights (the thesis) or from a clone of the pursuit tracker (ours).
@@ -52,11 +52,12 @@ class TeacherConfig:
     hidden: tuple[int, ...] = (128, 128)
     log_std_init: float = -1.0
     checkpoint_every: int = 20        # rollouts between checkpoints
-    warm_start: str = "none"          # "pursuit": clone :class:`PursuitTracker` first (ours, :data:`TEACHER_PURSUIT`)
-    demo_steps: int = 2_000           # per env, flown by the pursuit tracker for the clone
-    demo_noise: float = 0.37          # std of the noise added to its executed actions
-    clone_epochs: int = 40
-    clone_learning_rate: float = 1e-3
+    # ours, :data:`TEACHER_PURSUIT`: "pursuit" clones :class:`PursuitTracker` before PPO
+    warm_start: str = field(default="none", metadata=HASHED_ONLY_WHEN_SET)
+    demo_steps: int = field(default=2_000, metadata=HASHED_ONLY_WHEN_SET)        # per env, for the clone
+    demo_noise: float = field(default=0.37, metadata=HASHED_ONLY_WHEN_SET)       # std added to executed actions
+    clone_epochs: int = field(default=40, metadata=HASHED_ONLY_WHEN_SET)
+    clone_learning_rate: float = field(default=1e-3, metadata=HASHED_ONLY_WHEN_SET)
 
     def __post_init__(self) -> None:
         if self.warm_start not in WARM_STARTS:
@@ -98,22 +99,19 @@ def make_model(cfg: TeacherConfig, venv, budget: "Budget | str" = Budget.SMOKE):
 def train(cfg: TeacherConfig, ctx: TrainContext) -> Artifact:
     """Standard PPO on ``cfg.n_envs`` batched teacher tasks for ``cfg.total_steps`` policy steps,
     with a learning curve, checkpoints and resume."""
-    configure_torch()
-    seed_everything(cfg.seed)
     if cfg.env.observation != "teacher":
         raise ValueError(f"the teacher trains on observation 'teacher', got {cfg.env.observation!r}")
-    venv = TrackingVecEnv(cfg.n_envs, cfg.env)
-    venv.seed(cfg.seed)
-    model, curve, resumed = run_ppo(lambda v: make_model(cfg, v, ctx.budget), venv, cfg.total_steps,
-                                    checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
-                                    progress=ctx.progress, desc=f"teacher PPO (seed {cfg.seed})")
-    state = {"policy": policy_weights(model)}
-    held_out = evaluation.held_out(model.policy, cfg.env, ctx.budget)
-    metrics = {"curve": curve.to_dict(), "steps": int(model.num_timesteps), "held_out": held_out}
-    if cfg.warm_start != "none":
-        metrics["warm_start"] = {"held_out": getattr(model, "warm_start_held_out", None),
-                                 "clone_losses": list(getattr(model, "clone_losses", []))}
-    return Artifact(state=state, metrics=metrics, provenance={"resumed_from_checkpoint": resumed})
+
+    def warm_start(model) -> dict[str, Any]:
+        if cfg.warm_start == "none":
+            return {}
+        return {"warm_start": {"held_out": getattr(model, "warm_start_held_out", None),
+                               "clone_losses": list(getattr(model, "clone_losses", []))}}
+
+    return train_artifact(cfg, ctx, lambda: TrackingVecEnv(cfg.n_envs, cfg.env),
+                          lambda v: make_model(cfg, v, ctx.budget), desc=f"teacher PPO (seed {cfg.seed})",
+                          evaluate=lambda model, _: evaluation.held_out(model.policy, cfg.env, ctx.budget),
+                          extra_metrics=warm_start)
 
 
 TEACHER = Experiment(name="ch6.teacher", configs=TEACHER_BUDGETS, train=train,

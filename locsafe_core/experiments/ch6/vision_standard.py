@@ -42,9 +42,8 @@ from ...repro.artifacts import Artifact
 from ...repro.budgets import Budget, BudgetTable
 from ...repro.experiment import Experiment, TrainContext
 from ...rl.features import ImageVectorExtractor
-from ...runtime import configure_torch, seed_everything
 from . import evaluation
-from ..sb3_ppo import PPOSettings, policy_weights, rebuild_policy, run_ppo
+from ..sb3_ppo import PPOSettings, rebuild_policy, train_artifact
 
 #: The student's view of the Chapter 6 task (every other number the teacher's).
 STUDENT_ENV = TrackingConfig(observation="student")
@@ -52,7 +51,8 @@ STUDENT_ENV = TrackingConfig(observation="student")
 REDUCED_VISIBILITY_WEIGHT = 0.1
 
 
-def _paper_ppo() -> PPOSettings:
+def paper_ppo() -> PPOSettings:
+    """PPO's settings for Fig 6.8's network at ``paper`` (ours; the student's too)."""
     return PPOSettings(n_steps=256, batch_size=1024, n_epochs=2, learning_rate=3e-4, gamma=0.99,
                        gae_lambda=0.95, ent_coef=0.0)
 
@@ -65,7 +65,7 @@ class VisionConfig:
     total_steps: int = 10_000_000     # policy steps at 50 Hz, ours (Table 6.2's last stage is at 2e6)
     n_envs: int = 64
     env: TrackingConfig = STUDENT_ENV
-    ppo: PPOSettings = field(default_factory=_paper_ppo)
+    ppo: PPOSettings = field(default_factory=paper_ppo)
     fc_size: int = 256                # the trunk's FC layer (Fig 6.8)
     hidden: tuple[int, ...] = (128, 128)   # actor's and critic's FC layers after the trunk (Fig 6.8)
     log_std_init: float = -1.0
@@ -116,19 +116,9 @@ def make_model(cfg: VisionConfig, venv):
 def train(cfg: VisionConfig, ctx: TrainContext) -> Artifact:
     """Standard PPO on ``cfg.n_envs`` batched student observations for ``cfg.total_steps``
     policy steps, with a learning curve, checkpoints and resume."""
-    configure_torch()
-    seed_everything(cfg.seed)
-    venv = TrackingVecEnv(cfg.n_envs, cfg.env)
-    venv.seed(cfg.seed)
-    model, curve, resumed = run_ppo(lambda v: make_model(cfg, v), venv, cfg.total_steps,
-                                    checkpoint_dir=ctx.checkpoint_dir, checkpoint_every=cfg.checkpoint_every,
-                                    progress=ctx.progress,
-                                    desc=f"vision-standard PPO (w={cfg.env.visibility_weight:g}, seed {cfg.seed})")
-    state = {"policy": policy_weights(model)}
-    held_out = evaluation.held_out(model.policy, cfg.env, ctx.budget)
-    return Artifact(state=state, metrics={"curve": curve.to_dict(), "steps": int(model.num_timesteps),
-                                          "held_out": held_out},
-                    provenance={"resumed_from_checkpoint": resumed})
+    return train_artifact(cfg, ctx, lambda: TrackingVecEnv(cfg.n_envs, cfg.env), lambda v: make_model(cfg, v),
+                          desc=f"vision-standard PPO (w={cfg.env.visibility_weight:g}, seed {cfg.seed})",
+                          evaluate=lambda model, _: evaluation.held_out(model.policy, cfg.env, ctx.budget))
 
 
 VISION_STANDARD = Experiment(name="ch6.vision_standard", configs=VISION_BUDGETS, train=train,
