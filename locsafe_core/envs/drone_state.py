@@ -56,7 +56,9 @@ the known start pose, tracks it. ``p_g`` and ``Theta`` come from the latest
 VO pose, held between frames (a zero-order hold); ``omega`` from the true body
 rates (a gyro, which every quadrotor flies with). VO failing ``vo_lost_frames``
 frames in a row (2, as DroneNavEnv) ends the episode as ``"vo_failure"`` (no
-reward term). The per-frame true and estimated positions are kept
+reward term). ``policy_sees="true"`` (ours, a diagnostic) keeps VO running and
+judging the flight but feeds the policy the true state, so that VO's failures
+can be told apart from the policy's reaction to VO's errors. The per-frame true and estimated positions are kept
 (:attr:`DroneStateEnv.true_path`, :attr:`DroneStateEnv.estimated_path`), for
 Table 5.1's RMSE.
 
@@ -80,7 +82,7 @@ as :class:`DroneStateEnv`.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any, Literal, NamedTuple, Sequence
 
 import cv2
@@ -88,7 +90,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
 
-from ..config_fields import config_from_dict
+from ..config_fields import HASHED_ONLY_WHEN_SET, config_from_dict
 from . import rendering, task_options
 from .batched import ArrayVecEnv
 from .drone_nav import MAX_ALTITUDE, draw_task
@@ -149,6 +151,9 @@ class DroneStateConfig:
     state_source: StateSource = "true"  # "true" (GT-state-based) or "vo" (VO-State-based)
     vo_rate: float = 10.0             # VO frames per second, ours (as DroneNavConfig)
     vo_lost_frames: int = 2           # failed frames in a row that end the episode, ours (as DroneNavConfig)
+    # "believed": the policy reads what state_source gives; "true" (ours, a diagnostic): with
+    # state_source "vo" VO still runs and judges the flight, but the policy reads the true state
+    policy_sees: str = field(default="believed", metadata=HASHED_ONLY_WHEN_SET)
 
     def __post_init__(self) -> None:
         for name in ("altitude", "clearance", "alpha", "goal_radius", "r_goal", "policy_dt", "max_time",
@@ -168,6 +173,8 @@ class DroneStateConfig:
             raise ValueError(f"DroneStateConfig.include_velocity must be a bool, got {self.include_velocity!r}")
         if self.state_source not in ("true", "vo"):
             raise ValueError(f"DroneStateConfig.state_source must be 'true' or 'vo', got {self.state_source!r}")
+        if self.policy_sees not in ("believed", "true"):
+            raise ValueError(f"DroneStateConfig.policy_sees must be 'believed' or 'true', got {self.policy_sees!r}")
         if self.state_source == "vo" and self.altitude > MAX_ALTITUDE:
             raise ValueError(f"DroneStateConfig.altitude must be at most {MAX_ALTITUDE} m with state_source 'vo' "
                              f"(the VO calibration's range), got {self.altitude!r}")
@@ -406,8 +413,16 @@ class DroneStateEnv(gym.Env):
         self._est_path.append(self._vo_position.copy())
         return step.failures_in_row >= self.config.vo_lost_frames
 
+    @property
+    def vehicle_state(self) -> np.ndarray:
+        """The quadrotor's true state ``(17,)`` (:mod:`locsafe_core.sim.quadrotor`'s layout)."""
+        return self._state.copy()
+
     def _observation(self) -> np.ndarray:
-        position, euler = self._believed()
+        if self.config.policy_sees == "true":
+            position, euler = self._state[POSITION], quat.to_euler(self._state[ATTITUDE])
+        else:
+            position, euler = self._believed()
         return observation(self.goal, position, euler, self._state[BODY_RATE],
                            self._state[VELOCITY] if self.config.include_velocity else None, self._high)
 

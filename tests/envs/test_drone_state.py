@@ -176,6 +176,15 @@ def test_vo_false_arrival_via_estimate_offset(grass):
     assert info["reward_terms"]["goal"] == 10.0
 
 
+def test_policy_sees_the_true_state_while_vo_judges_the_flight(grass):
+    env = DroneStateEnv(state_source="vo", policy_sees="true")
+    obs, _ = _reset(env, start=(0.0, 0.0), goal=(2.5, 0.0), terrain=grass, estimate_offset=(2.0, 0.0))
+    assert obs[0] == pytest.approx(2.5, abs=1e-5)                 # the true goal, not VO's belief
+    _, _, terminated, _, info = env.step(np.zeros(4))
+    assert terminated and info["outcome"] == "false_arrival"      # still judged on VO's belief
+    assert env.vehicle_state.shape == (17,)
+
+
 def test_vo_failure_over_water_ends_the_episode():
     env = DroneStateEnv(state_source="vo")
     _reset(env, start=(0.0, 0.0), goal=(8.0, 0.0), terrain=uniform_terrain(Terrain.WATER, (40.0, 40.0), seed=4))
@@ -187,7 +196,7 @@ def test_vo_failure_over_water_ends_the_episode():
 @pytest.mark.parametrize("bad", [{"altitude": -1.0}, {"alpha": math.nan}, {"policy_dt": 0.003},
                                  {"vo_rate": 7.0}, {"goal_distance": (0.5, 3.0)}, {"r_crash": 1.0},
                                  {"state_source": "gps"}, {"vo_lost_frames": 0}, {"max_tilt": 200.0},
-                                 {"include_velocity": 1}])
+                                 {"include_velocity": 1}, {"policy_sees": "gps"}])
 def test_bad_config_values_raise_naming_them(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         DroneStateConfig(**bad)

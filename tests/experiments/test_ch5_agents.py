@@ -138,6 +138,31 @@ def test_vo_rate_variant_flies_the_same_policy_with_faster_vo(trained):
         agents.vo_rate_jobs(0, 1)
 
 
+def test_open_loop_diagnostic_feeds_the_policy_the_true_state_and_keeps_vo(trained):
+    vo, gt = trained
+    (job,) = ev.TrainedAgents([vo], [gt]).open_loop_jobs(1)
+    assert job.agent == "vo_state_based" and job.config.env.policy_sees == "true" and job.state is gt.state
+    result = ev.evaluate(job)
+    assert len(result.episodes) == 1 and result.episodes[0].rmse is not None
+
+
+class _Hover:
+    def predict(self, obs, deterministic=True):
+        return np.zeros(4, dtype=np.float32), None
+
+
+def test_camera_motion_of_a_hovering_vehicle_is_nil(trained):
+    _, gt = trained
+    from dataclasses import replace
+
+    config = replace(gt.config.env, max_time=0.5)
+    motion = ev.camera_motion(_Hover(), ev.held_out_tasks(1), config)
+    assert set(motion) == {"yaw rate (rad/s)", "tilt (deg)", "speed (m/s)", "turn per VO frame (deg)",
+                           "travel per VO frame (m)"}
+    for median, p90 in motion.values():
+        assert 0.0 <= median <= p90 < 1e-6
+
+
 def test_unknown_agent_is_refused():
     with pytest.raises(ValueError, match="unknown agent 'vo-safe'"):
         ev.evaluate(ev.EvalJob("vo-safe", 0, {"policy": {}}, None, 1))

@@ -313,6 +313,47 @@ class TrainedAgents:
                         replace(r.config, env=replace(r.config.env, vo_rate=float(vo_rate))), n_tasks)
                 for r in self.gt_state]
 
+    def open_loop_jobs(self, n_tasks: int) -> list[EvalJob]:
+        """The VO-State-based agent of each seed with VO running and judging its flight but the
+        policy fed the true state (``policy_sees="true"``, ours: an evaluation-only diagnostic)."""
+        return [EvalJob("vo_state_based", r.config.seed, r.state,
+                        replace(r.config, env=replace(r.config.env, policy_sees="true")), n_tasks)
+                for r in self.gt_state]
+
+
+def camera_motion(policy, tasks: Sequence[Task | CustomTask], config: DroneStateConfig,
+                  vo_rate: float | None = None) -> dict[str, tuple[float, float]]:
+    """How far the downward camera turns and travels between two VO frames when ``policy`` (an
+    SB3 policy on DroneState's observation) flies every task on the true state: the median and
+    90th percentile over all steps of the yaw rate, the tilt, the speed, and the turn (deg) and
+    travel (m) per frame interval at ``vo_rate`` (the config's by default)."""
+    from ...sim import quaternion as quat
+    from ...sim.quadrotor import ATTITUDE, BODY_RATE, VELOCITY
+
+    env = DroneStateEnv(replace(config, state_source="true"))
+    interval = 1.0 / (config.vo_rate if vo_rate is None else vo_rate)
+    yaw_rate, tilt, speed = [], [], []
+    for t in tasks:
+        obs, _ = env.reset(seed=t.terrain_seed, options=t.options(tuple(config.terrain_size)))
+        while True:
+            action, _ = policy.predict(obs, deterministic=True)
+            obs, _r, terminated, truncated, _ = env.step(action)
+            x = env.vehicle_state
+            up = quat.to_rotation_matrix(x[ATTITUDE])[2, 2]
+            yaw_rate.append(abs(x[BODY_RATE][2]))
+            tilt.append(np.degrees(np.arccos(np.clip(up, -1.0, 1.0))))
+            speed.append(float(np.linalg.norm(x[VELOCITY])))
+            if terminated or truncated:
+                break
+    yaw_rate, tilt, speed = np.asarray(yaw_rate), np.asarray(tilt), np.asarray(speed)
+
+    def spread(a: np.ndarray) -> tuple[float, float]:
+        return float(np.median(a)), float(np.percentile(a, 90))
+
+    return {"yaw rate (rad/s)": spread(yaw_rate), "tilt (deg)": spread(tilt), "speed (m/s)": spread(speed),
+            "turn per VO frame (deg)": spread(np.degrees(yaw_rate) * interval),
+            "travel per VO frame (m)": spread(speed * interval)}
+
 
 def trained_agents(budget: "str | None" = None) -> TrainedAgents:
     """Both experiments' seeds for ``budget``, loaded or (at ``smoke``/``ci``) trained
