@@ -133,8 +133,8 @@ def run_ppo(make_model: Callable[[VecEnv], PPO], venv: VecEnv, total_steps: int,
     ``model_class`` is the class ``make_model`` builds (PPO or a subclass), whose ``load``
     reads a checkpoint back."""
     configure_torch()
-    if not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
-        raise ValueError(f"total_steps must be a positive integer, got {total_steps!r}")
+    if not isinstance(total_steps, (int, np.integer)) or total_steps < 0:
+        raise ValueError(f"total_steps must be a whole number >= 0 (0: the model as built), got {total_steps!r}")
     curve, resumed = Curve(), False
     if checkpoint_dir is not None and (Path(checkpoint_dir) / "curve.json").is_file():
         checkpoint_dir = Path(checkpoint_dir)

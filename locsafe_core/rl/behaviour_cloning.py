@@ -39,10 +39,12 @@ class Demonstrations:
 
 
 def expert_rollouts(expert: Any, venv: Any, steps: int, *, noise_std: float, gamma: float,
-                    rng: np.random.Generator) -> Demonstrations:
+                    rng: np.random.Generator, pilot: Any = None) -> Demonstrations:
     """``steps`` steps of each of ``venv.num_envs`` envs flown by ``expert`` plus noise
-    (module docstring, step 1). The last ``1 / (1 - gamma)`` steps of each env, whose
-    returns are truncated, are not kept. Box observations only."""
+    (module docstring, step 1), or, given a ``pilot``, flown by the pilot's mean action plus
+    noise and still labelled with the expert's (DAgger's data, :func:`dagger`). The last
+    ``1 / (1 - gamma)`` steps of each env, whose returns are truncated, are not kept. Box
+    observations only."""
     if not (isinstance(steps, (int, np.integer)) and steps > 0):
         raise ValueError(f"steps must be a positive integer, got {steps!r}")
     if not (np.isfinite(noise_std) and noise_std >= 0):
@@ -59,7 +61,8 @@ def expert_rollouts(expert: Any, venv: Any, steps: int, *, noise_std: float, gam
     for t in range(steps):
         action, _ = expert.predict(obs, deterministic=True)
         observations[t], actions[t] = obs, action
-        executed = np.clip(action + noise_std * rng.standard_normal(action.shape), low, high)
+        flown = action if pilot is None else pilot.predict(obs, deterministic=True)[0]
+        executed = np.clip(flown + noise_std * rng.standard_normal(action.shape), low, high)
         obs, rewards[t], dones[t], _ = venv.step(executed.astype(np.float32))
     returns = np.empty_like(rewards)
     running = np.zeros(n)
@@ -103,4 +106,28 @@ def clone(policy: Any, demos: Demonstrations, *, epochs: int, batch_size: int, l
             total, count = total + float(loss.detach()) * len(idx), count + len(idx)
         losses.append(total / count)
     policy.set_training_mode(False)
+    return losses
+
+
+def dagger(policy: Any, expert: Any, venv: Any, *, iterations: int, steps: int, noise_std: float, gamma: float,
+           epochs: int, batch_size: int, learning_rate: float, seed: int = 0) -> list[list[float]]:
+    """DAgger (Ross, Gordon and Bagnell 2011) into ``policy``: the first round's flights are the
+    expert's, every later round's the policy's own (mean action plus ``noise_std``), all labelled
+    with the expert's actions and pooled; after each round the policy is refitted on the pool
+    (:func:`clone`). A clone trained on the expert's flights alone drifts off them and meets
+    states the expert never showed it; DAgger collects exactly those. The value head is fitted
+    to the returns of every round's flights, so by the end mostly to the policy's own. Returns
+    each round's epoch losses."""
+    if not (isinstance(iterations, (int, np.integer)) and iterations > 0):
+        raise ValueError(f"iterations must be a positive integer, got {iterations!r}")
+    rng = np.random.default_rng(seed)
+    pool: list[Demonstrations] = []
+    losses = []
+    for k in range(int(iterations)):
+        pool.append(expert_rollouts(expert, venv, steps, noise_std=noise_std, gamma=gamma, rng=rng,
+                                    pilot=None if k == 0 else policy))
+        demos = Demonstrations(*(np.concatenate([getattr(d, f) for d in pool])
+                                 for f in ("observations", "actions", "returns")))
+        losses.append(clone(policy, demos, epochs=epochs, batch_size=batch_size, learning_rate=learning_rate,
+                            seed=seed + k))
     return losses

@@ -35,7 +35,7 @@ from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, rebuild_policy, train_arti
 
 
 #: How a teacher's PPO starts: from random weights (the thesis) or from a clone of the pursuit tracker (ours).
-WARM_STARTS = ("none", "pursuit")
+WARM_STARTS = ("none", "pursuit", "dagger")
 
 
 @dataclass(frozen=True)
@@ -52,8 +52,10 @@ class TeacherConfig:
     hidden: tuple[int, ...] = (128, 128)
     log_std_init: float = -1.0
     checkpoint_every: int = 20        # rollouts between checkpoints
-    # ours, :data:`TEACHER_PURSUIT`: "pursuit" clones :class:`PursuitTracker` before PPO
+    # ours: "pursuit" clones :class:`PursuitTracker` before PPO (:data:`TEACHER_PURSUIT`),
+    # "dagger" imitates it by DAgger (:data:`TEACHER_IMITATION`, with total_steps 0: no PPO)
     warm_start: str = field(default="none", metadata=HASHED_ONLY_WHEN_SET)
+    dagger_iterations: int = field(default=5, metadata=HASHED_ONLY_WHEN_SET)
     demo_steps: int = field(default=2_000, metadata=HASHED_ONLY_WHEN_SET)        # per env, for the clone
     demo_noise: float = field(default=0.37, metadata=HASHED_ONLY_WHEN_SET)       # std added to executed actions
     clone_epochs: int = field(default=40, metadata=HASHED_ONLY_WHEN_SET)
@@ -85,13 +87,20 @@ def make_model(cfg: TeacherConfig, venv, budget: "Budget | str" = Budget.SMOKE):
 
     model = PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs(cfg),
                 **cfg.ppo.kwargs())
+    expert = PursuitTracker(cfg.env.body_rate_limit)
     if cfg.warm_start == "pursuit":
-        demos = behaviour_cloning.expert_rollouts(PursuitTracker(cfg.env.body_rate_limit), venv, cfg.demo_steps,
-                                                  noise_std=cfg.demo_noise, gamma=cfg.ppo.gamma,
-                                                  rng=np.random.default_rng(cfg.seed))
+        demos = behaviour_cloning.expert_rollouts(expert, venv, cfg.demo_steps, noise_std=cfg.demo_noise,
+                                                  gamma=cfg.ppo.gamma, rng=np.random.default_rng(cfg.seed))
         model.clone_losses = behaviour_cloning.clone(model.policy, demos, epochs=cfg.clone_epochs,
                                                      batch_size=1024, learning_rate=cfg.clone_learning_rate,
                                                      seed=cfg.seed)
+    elif cfg.warm_start == "dagger":
+        rounds = behaviour_cloning.dagger(model.policy, expert, venv, iterations=cfg.dagger_iterations,
+                                          steps=cfg.demo_steps, noise_std=cfg.demo_noise, gamma=cfg.ppo.gamma,
+                                          epochs=cfg.clone_epochs, batch_size=1024,
+                                          learning_rate=cfg.clone_learning_rate, seed=cfg.seed)
+        model.clone_losses = [losses[-1] for losses in rounds]
+    if cfg.warm_start != "none":
         model.warm_start_held_out = evaluation.held_out(model.policy, cfg.env, budget)
     return model
 
@@ -141,6 +150,23 @@ TEACHER_PURSUIT = Experiment(
     name="ch6.teacher_pursuit", train=train,
     configs=BudgetTable(**{b.value: _pursuit_start(TEACHER_BUDGETS[b]) for b in Budget}),
     description="ours: the state-based teacher, PPO warm-started from a clone of the pursuit tracker")
+
+
+def _imitation(cfg: TeacherConfig, budget: Budget) -> TeacherConfig:
+    rounds, steps = {Budget.SMOKE: (2, 128), Budget.CI: (2, 300), Budget.PAPER: (5, 1_000)}[budget]
+    return replace(cfg, warm_start="dagger", total_steps=0, log_std_init=-2.0, dagger_iterations=rounds,
+                   demo_steps=steps, demo_noise=0.2, clone_epochs=20 if budget is Budget.PAPER else 10)
+
+
+#: Ours: a teacher that imitates the pursuit tracker by DAgger (:func:`~locsafe_core.rl.behaviour_cloning.dagger`)
+#: and is not trained by PPO at all: the thesis's teacher network and observation with
+#: an imitation learner's weights, for a student to be taught by a teacher that tracks. Its
+#: value head is fitted to the returns of its own flights (Algorithm 3 needs ``V_xi``), and
+#: its small policy noise (``log_std = -2``) is what Algorithm 3's ``pi_xi(a|s)`` reads.
+TEACHER_IMITATION = Experiment(
+    name="ch6.teacher_imitation", train=train,
+    configs=BudgetTable(**{b.value: _imitation(TEACHER_BUDGETS[b], b) for b in Budget}),
+    description="ours: a teacher imitating the pursuit tracker by DAgger (no PPO)")
 
 
 def load_policy(state: dict[str, Any], cfg: TeacherConfig):
