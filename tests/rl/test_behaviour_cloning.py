@@ -64,3 +64,30 @@ def test_bad_arguments_are_named():
         bc.expert_rollouts(_Expert(), _Line(), 0, noise_std=0.1, gamma=0.9, rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match="noise_std"):
         bc.expert_rollouts(_Expert(), _Line(), 5, noise_std=float("nan"), gamma=0.9, rng=np.random.default_rng(0))
+
+
+def test_dagger_flies_the_policy_after_the_first_round_and_labels_with_the_expert():
+    from stable_baselines3 import PPO
+    import gymnasium as gym
+    env = _Line()
+
+    class Dummy(gym.Env):
+        observation_space, action_space = env.observation_space, env.action_space
+
+    model = PPO("MlpPolicy", Dummy(), seed=0, device="cpu", policy_kwargs=dict(net_arch=[32, 32]))
+    flown = []
+    original = model.policy.predict
+
+    def spy(obs, deterministic=True):
+        flown.append(len(obs))
+        return original(obs, deterministic=deterministic)
+
+    model.policy.predict = spy
+    rounds = bc.dagger(model.policy, _Expert(), env, iterations=3, steps=50, noise_std=0.1, gamma=0.5,
+                       epochs=5, batch_size=64, learning_rate=3e-3)
+    assert len(rounds) == 3 and all(len(r) == 5 for r in rounds)
+    assert len(flown) == 2 * 50                       # rounds 2 and 3 flown by the policy, round 1 by the expert
+    assert rounds[-1][-1] < rounds[0][0]
+    with pytest.raises(ValueError, match="iterations"):
+        bc.dagger(model.policy, _Expert(), env, iterations=0, steps=5, noise_std=0.1, gamma=0.5, epochs=1,
+                  batch_size=8, learning_rate=1e-3)
