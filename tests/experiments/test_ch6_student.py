@@ -114,3 +114,13 @@ def test_a_paper_student_needs_a_committed_teacher():
     cfg = student.STUDENT.config("paper", **student.with_teacher_seed("paper", 987))   # a seed never trained
     with pytest.raises(ValueError, match="no committed paper teacher"):
         student.trained_teacher(cfg, "paper")
+
+
+def test_a_student_names_the_experiment_of_its_teacher():
+    from locsafe_core.repro.budgets import Budget
+
+    cfg = student.STUDENT_IMITATION.config(Budget.SMOKE)
+    assert cfg.teacher_experiment == "ch6.teacher_imitation" and cfg.teacher.warm_start == "dagger"
+    assert student.STUDENT.config(Budget.SMOKE).teacher_experiment == "ch6.teacher"
+    with pytest.raises(ValueError, match="teacher_experiment"):
+        replace(cfg, teacher_experiment="ch6.teacher_w01")

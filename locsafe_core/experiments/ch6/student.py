@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ...config_fields import HASHED_ONLY_WHEN_SET
 from ...envs.teacher_student import TeacherStudentVecEnv
 from ...envs.tracking import TrackingConfig
 from ...repro.artifacts import Artifact
@@ -47,12 +48,15 @@ from ...rl.teacher_student_ppo import BEHAVIOURS, DEFAULT_EPSILON, LinearEpsilon
 from ...runtime import configure_torch
 from . import evaluation, teacher as teacher_module
 from ..sb3_ppo import PPOSettings, train_artifact
-from .teacher import TEACHER, TEACHER_BUDGETS, TeacherConfig
+from .teacher import TEACHER, TEACHER_BUDGETS, TEACHER_IMITATION, TeacherConfig
 from .vision_standard import VISION_BUDGETS, VisionConfig, paper_ppo, load_policy as _load_vision_policy
 from .vision_standard import policy_kwargs
 
 #: The importance weights' cap (ours, see the module docstring).
 STUDENT_MAX_WEIGHT = 10.0
+
+#: The experiments a student's teacher may come from, by name.
+TEACHERS = {e.name: e for e in (TEACHER, TEACHER_IMITATION)}
 
 #: Per-rollout records of :class:`StudentPPO`.
 ROLLOUT_KEYS = ("steps", "epsilon", "teacher_fraction", "mean_weight", "max_weight")
@@ -87,11 +91,16 @@ class StudentConfig:
     log_std_init: float = -1.0
     checkpoint_every: int = 20
     teacher: TeacherConfig = TeacherConfig()      # the teacher run (its seed included)
+    # which experiment trained that teacher: the thesis's, or ours of :data:`TEACHERS`
+    teacher_experiment: str = field(default=TEACHER.name, metadata=HASHED_ONLY_WHEN_SET)
     epsilon: LinearEpsilon = DEFAULT_EPSILON
     behaviour: str = "thesis"
     max_weight: float | None = STUDENT_MAX_WEIGHT
 
     def __post_init__(self) -> None:
+        if self.teacher_experiment not in TEACHERS:
+            raise ValueError(f"StudentConfig.teacher_experiment must be one of {sorted(TEACHERS)}, "
+                             f"got {self.teacher_experiment!r}")
         check_same_task(self.env, self.teacher.env)
         if self.behaviour not in BEHAVIOURS:
             raise ValueError(f"StudentConfig.behaviour must be one of {BEHAVIOURS}, got {self.behaviour!r}")
@@ -158,12 +167,13 @@ def trained_teacher(cfg: StudentConfig, budget: "Budget | str") -> TrainedResult
     """The teacher run ``cfg.teacher`` at ``budget``: loaded, or at ``smoke``/``ci`` trained.
     At ``paper`` a committed teacher is required (a ValueError says how to train it)."""
     budget = parse_budget(budget)
+    experiment = TEACHERS[cfg.teacher_experiment]
     overrides = {f.name: getattr(cfg.teacher, f.name) for f in fields(TeacherConfig)}
-    if budget is Budget.PAPER and not TEACHER.is_stored(budget, **overrides):
+    if budget is Budget.PAPER and not experiment.is_stored(budget, **overrides):
         raise ValueError(f"no committed paper teacher for seed {cfg.teacher.seed} with config hash "
-                         f"{TEACHER.config_hash(cfg.teacher)[:12]}: train it first "
-                         f"(python -m locsafe_core.repro train {TEACHER.name} --budget paper)")
-    res = train_or_load(TEACHER, budget, train_paper=False, **overrides)
+                         f"{experiment.config_hash(cfg.teacher)[:12]}: train it first "
+                         f"(python -m locsafe_core.repro train {experiment.name} --budget paper)")
+    res = train_or_load(experiment, budget, train_paper=False, **overrides)
     if res.budget is not budget:
         raise ValueError(f"the teacher ran at budget {res.budget.value}, the student at {budget.value}")
     return res
@@ -188,8 +198,9 @@ def train(cfg: StudentConfig, ctx: TrainContext) -> Artifact:
     configure_torch()
     teacher_run = trained_teacher(cfg, ctx.budget)
     teacher_policy = teacher_module.load_policy(teacher_run.state, teacher_run.config)
-    teacher_id = {"experiment": TEACHER.name, "seed": int(cfg.teacher.seed), "budget": teacher_run.budget.value,
-                  "artifact": teacher_run.path.name, "config_hash": TEACHER.config_hash(cfg.teacher)}
+    experiment = TEACHERS[cfg.teacher_experiment]
+    teacher_id = {"experiment": experiment.name, "seed": int(cfg.teacher.seed), "budget": teacher_run.budget.value,
+                  "artifact": teacher_run.path.name, "config_hash": experiment.config_hash(cfg.teacher)}
     return train_artifact(cfg, ctx, lambda: TeacherStudentVecEnv(cfg.n_envs, cfg.env),
                           lambda v: make_model(cfg, v, teacher_policy), desc=f"vision-student PPO (seed {cfg.seed})",
                           evaluate=lambda model, _: evaluation.held_out(model.policy, cfg.env, ctx.budget),
@@ -200,6 +211,14 @@ def train(cfg: StudentConfig, ctx: TrainContext) -> Artifact:
 
 STUDENT = Experiment(name="ch6.student", configs=STUDENT_BUDGETS, train=train,
                      description="Section 6.2.1: the vision-student agent (teaching-based PPO, Fig 6.8)")
+
+#: Ours: the vision-student taught by the imitation teacher (:data:`.teacher.TEACHER_IMITATION`),
+#: a teacher that tracks, in place of the thesis's PPO teacher.
+STUDENT_IMITATION = Experiment(
+    name="ch6.student_imitation", train=train,
+    configs=BudgetTable(**{b.value: replace(STUDENT_BUDGETS[b], teacher=TEACHER_IMITATION.config(b),
+                                            teacher_experiment=TEACHER_IMITATION.name) for b in Budget}),
+    description="ours: the vision-student taught by the imitation teacher")
 
 
 def load_policy(state: dict[str, Any], cfg: StudentConfig):
