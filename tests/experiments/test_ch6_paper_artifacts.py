@@ -1,4 +1,4 @@
-"""Re-evaluating a committed Chapter 6 teacher gives the held-out mean return it recorded.
+"""Re-evaluating a committed Chapter 6 teacher (the thesis's or one of our variants) gives the held-out mean return it recorded.
 
 The flights are deterministic (fixed task seeds, mean actions, one torch
 thread), so on the machine that trained a teacher the returns match exactly;
@@ -15,17 +15,19 @@ from locsafe_core.repro.artifacts import Artifact
 from locsafe_core.repro.experiment import committed_artifacts, committed_config
 from locsafe_core.repro.reevaluation import assert_matches_recorded
 
-ARTIFACTS = committed_artifacts([teacher.TEACHER])
+#: The thesis's teacher and our variants of it.
+TEACHERS = [teacher.TEACHER, teacher.TEACHER_W01, teacher.TEACHER_PURSUIT, teacher.TEACHER_IMITATION]
+ARTIFACTS = committed_artifacts(TEACHERS)
 
 
 @pytest.mark.parametrize("path", ARTIFACTS, ids=lambda p: p.name)
 def test_committed_teacher_is_current_and_reevaluates_to_its_recorded_return(path):
-    cfg = committed_config([teacher.TEACHER], path)   # raises, naming the path, when stale
+    cfg = committed_config(TEACHERS, path)   # raises, naming the path, when stale
     art = Artifact.load(path)
     recorded = art.metrics["held_out"]
     live = evaluation.fly(teacher.load_policy(art.state, cfg), cfg.env, recorded["tasks"])
     assert_matches_recorded(live.returns, recorded["mean_reward"], art.provenance,
-                            recorded_values=recorded["returns"], what=f"ch6.teacher/{path.name}")
+                            recorded_values=recorded["returns"], what=f"{path.parent.name}/{path.name}")
 
 
 def test_scope_is_explicit():
