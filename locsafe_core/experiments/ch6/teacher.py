@@ -128,11 +128,21 @@ TEACHER = Experiment(name="ch6.teacher", configs=TEACHER_BUDGETS, train=train,
 
 #: Ours: the teacher with the visibility weight ``w = 0.1`` that Section 6.3.2 gives its second
 #: vision-standard agent; a tenth of the penalty for a target out of view.
+#: A variant's ``ci`` run: a third of the thesis configuration's steps (the page only shows
+#: that the variant trains; its numbers are the ``paper`` run's).
+VARIANT_CI_STEPS = 32_768
+
+
+def _variant_budgets(change) -> BudgetTable:
+    def at(b: Budget) -> TeacherConfig:
+        cfg = change(TEACHER_BUDGETS[b])
+        return replace(cfg, total_steps=min(cfg.total_steps, VARIANT_CI_STEPS)) if b is Budget.CI else cfg
+    return BudgetTable(**{b.value: at(b) for b in Budget})
+
+
 TEACHER_W01 = Experiment(
     name="ch6.teacher_w01", train=train,
-    configs=BudgetTable(**{b.value: replace(TEACHER_BUDGETS[b], env=replace(TEACHER_BUDGETS[b].env,
-                                                                           visibility_weight=0.1))
-                           for b in Budget}),
+    configs=_variant_budgets(lambda cfg: replace(cfg, env=replace(cfg.env, visibility_weight=0.1))),
     description="ours: the state-based teacher with visibility weight w = 0.1")
 
 
@@ -148,7 +158,7 @@ def _pursuit_start(cfg: TeacherConfig) -> TeacherConfig:
 #: clone instead of shaking it apart. Not the thesis's method: its teacher learns from scratch.
 TEACHER_PURSUIT = Experiment(
     name="ch6.teacher_pursuit", train=train,
-    configs=BudgetTable(**{b.value: _pursuit_start(TEACHER_BUDGETS[b]) for b in Budget}),
+    configs=_variant_budgets(_pursuit_start),
     description="ours: the state-based teacher, PPO warm-started from a clone of the pursuit tracker")
 
 
