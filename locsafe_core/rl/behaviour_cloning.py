@@ -81,6 +81,8 @@ def clone(policy: Any, demos: Demonstrations, *, epochs: int, batch_size: int, l
     ``epochs`` passes (module docstring, step 2). Returns the mean loss of each epoch."""
     if not (isinstance(epochs, (int, np.integer)) and epochs > 0):
         raise ValueError(f"epochs must be a positive integer, got {epochs!r}")
+    if not getattr(policy, "share_features_extractor", True):
+        raise ValueError("clone needs a policy whose actor and critic share their features extractor")
     configure_torch()
     generator = torch.Generator().manual_seed(seed)
     obs = torch.as_tensor(demos.observations, dtype=torch.float32)

@@ -34,7 +34,8 @@ from . import evaluation
 from ..sb3_ppo import PPOSettings, mlp_policy_kwargs, rebuild_policy, train_artifact
 
 
-#: How a teacher's PPO starts: from random weights (the thesis) or from a clone of the pursuit tracker (ours).
+#: How a teacher starts: from random weights (the thesis), or (ours) from a clone of the pursuit
+#: tracker before PPO, or as the pursuit tracker's DAgger imitation.
 WARM_STARTS = ("none", "pursuit", "dagger")
 
 
@@ -87,7 +88,7 @@ def make_model(cfg: TeacherConfig, venv, budget: "Budget | str" = Budget.SMOKE):
 
     model = PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs(cfg),
                 **cfg.ppo.kwargs())
-    expert = PursuitTracker(cfg.env.body_rate_limit)
+    expert = None if cfg.warm_start == "none" else PursuitTracker(cfg.env.body_rate_limit)
     if cfg.warm_start == "pursuit":
         demos = behaviour_cloning.expert_rollouts(expert, venv, cfg.demo_steps, noise_std=cfg.demo_noise,
                                                   gamma=cfg.ppo.gamma, rng=np.random.default_rng(cfg.seed))
